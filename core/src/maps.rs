@@ -1,0 +1,617 @@
+//! A UAV's observation-history maps as timestamps (spec §3), their tiles and deltas.
+//!
+//! - MC (cell recency) is a dense grid of `step + 1` (`0` = never observed), partitioned into
+//!   [`TILE`] x [`TILE`] tiles. Each tile carries a version: the [`sense_version`] or
+//!   [`merge_version`] of the step it last changed, so "tiles changed since version v" is a scan
+//!   of a short array.
+//! - MU and MT are sighting tables: for each UAV (or target) id and each of the last `window`
+//!   steps, the cell where it was seen. An object is at one cell per step, so this holds exactly
+//!   the spec's "max step per (id, cell)" for every sighting young enough to matter.
+//!
+//! Everything merges by element-wise max, so merging is idempotent, commutative and
+//! associative. [`MapDelta`] is the one way a UAV learns from a peer.
+
+use crate::geometry::{Cell, Footprint, Grid};
+
+/// Side of a map tile, in cells.
+pub const TILE: i32 = 8;
+/// Cells per tile (edge tiles are padded with `0`).
+pub const TILE_CELLS: usize = (TILE * TILE) as usize;
+
+/// Version of a change made by sensing at step `t`.
+pub const fn sense_version(t: u32) -> u32 {
+    2 * t + 1
+}
+
+/// Version of a change made by merging at step `t` (after that step's sensing).
+pub const fn merge_version(t: u32) -> u32 {
+    2 * t + 2
+}
+
+/// Dense "last step observed" grid stored as `step + 1`, with the running sum of the steps.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StampGrid {
+    grid: Grid,
+    seen: Vec<u16>,
+    step_sum: u64,
+}
+
+impl StampGrid {
+    /// A grid where no cell has been observed.
+    pub fn new(grid: Grid) -> Self {
+        Self {
+            grid,
+            seen: vec![0; grid.cells()],
+            step_sum: 0,
+        }
+    }
+
+    /// The grid's dimensions.
+    pub fn grid(&self) -> Grid {
+        self.grid
+    }
+
+    /// Last step at which `c` was observed, `None` if never.
+    pub fn last_seen(&self, c: Cell) -> Option<u32> {
+        self.seen[self.grid.index(c)].checked_sub(1).map(u32::from)
+    }
+
+    /// The raw `step + 1` values, row-major.
+    pub fn raw(&self) -> &[u16] {
+        &self.seen
+    }
+
+    /// Sum over cells of the last observed step (never-observed cells count 0): the numerator
+    /// of beta (eq. 5) and of the per-UAV beta_t(u) (eq. 33).
+    pub fn step_sum(&self) -> u64 {
+        self.step_sum
+    }
+
+    /// Marks every cell of the footprint around `centre` as observed at step `t`, calling
+    /// `touched(x, y_lo, y_hi)` for each run.
+    pub fn observe(
+        &mut self,
+        footprint: &Footprint,
+        centre: Cell,
+        t: u32,
+        mut touched: impl FnMut(i32, i32, i32),
+    ) {
+        let v = (t + 1) as u16;
+        let w = self.grid.width as usize;
+        for (x, lo, hi) in footprint.runs(self.grid, centre) {
+            let row = x as usize * w;
+            for s in &mut self.seen[row + lo as usize..row + hi as usize] {
+                if *s < v {
+                    self.step_sum += u64::from(v - 1) - u64::from(s.saturating_sub(1));
+                    *s = v;
+                }
+            }
+            touched(x, lo, hi);
+        }
+    }
+
+    /// Raises cell `index` to at least `v` (a raw `step + 1`); whether it changed.
+    #[inline]
+    fn raise(&mut self, index: usize, v: u16) -> bool {
+        let s = &mut self.seen[index];
+        if *s < v {
+            self.step_sum += u64::from(v - 1) - u64::from(s.saturating_sub(1));
+            *s = v;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// How a grid is cut into tiles: tile `id = tx * tiles_y + ty` covers
+/// `x in [tx*TILE, tx*TILE+TILE)`, `y in [ty*TILE, ty*TILE+TILE)`, cells in row-major order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TileLayout {
+    grid: Grid,
+    tiles_x: i32,
+    tiles_y: i32,
+}
+
+impl TileLayout {
+    /// The tiling of `grid`.
+    pub fn new(grid: Grid) -> Self {
+        Self {
+            grid,
+            tiles_x: (grid.length + TILE - 1) / TILE,
+            tiles_y: (grid.width + TILE - 1) / TILE,
+        }
+    }
+
+    /// Number of tiles.
+    pub fn count(&self) -> usize {
+        (self.tiles_x * self.tiles_y) as usize
+    }
+
+    /// The tile holding cell `(x, y)`.
+    #[inline]
+    pub fn tile_of(&self, x: i32, y: i32) -> usize {
+        ((x / TILE) * self.tiles_y + y / TILE) as usize
+    }
+
+    /// Origin cell and on-grid extent `(x0, y0, nx, ny)` of tile `id`.
+    #[inline]
+    pub fn extent(&self, id: usize) -> (i32, i32, i32, i32) {
+        let tx = id as i32 / self.tiles_y;
+        let ty = id as i32 % self.tiles_y;
+        let (x0, y0) = (tx * TILE, ty * TILE);
+        (
+            x0,
+            y0,
+            TILE.min(self.grid.length - x0),
+            TILE.min(self.grid.width - y0),
+        )
+    }
+
+    /// Copies tile `id` of a row-major grid into `out` (`TILE_CELLS` long, padded with 0).
+    pub fn gather(&self, id: usize, grid_values: &[u16], out: &mut [u16]) {
+        let (x0, y0, nx, ny) = self.extent(id);
+        let w = self.grid.width as usize;
+        out.fill(0);
+        for dx in 0..nx as usize {
+            let src = (x0 as usize + dx) * w + y0 as usize;
+            out[dx * TILE as usize..dx * TILE as usize + ny as usize]
+                .copy_from_slice(&grid_values[src..src + ny as usize]);
+        }
+    }
+}
+
+/// One sighting: object `id` (a UAV or a target) was at `cell` at `step`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Sighting {
+    /// UAV or target id.
+    pub id: u16,
+    /// The step of the sighting.
+    pub step: u32,
+    /// Where the object was.
+    pub cell: Cell,
+}
+
+/// For each id and each of the last `window` steps, where the object was seen (if it was).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SightingTable {
+    ids: usize,
+    window: u32,
+    /// `slots[id * window + step % window]`: `(step + 1, cell)`, step + 1 = 0 when empty.
+    slots: Vec<(u32, Cell)>,
+}
+
+impl SightingTable {
+    /// An empty table for `ids` objects remembering `window` steps.
+    pub fn new(ids: usize, window: u32) -> Self {
+        Self {
+            ids,
+            window,
+            slots: vec![(0, Cell::default()); ids * window as usize],
+        }
+    }
+
+    /// Number of ids the table holds.
+    pub fn ids(&self) -> usize {
+        self.ids
+    }
+
+    /// Records a sighting: the newer one wins a slot (ties by cell, so that the table is a
+    /// lattice even for inconsistent input). The id must be below [`Self::ids`].
+    #[inline]
+    pub fn record(&mut self, s: Sighting) {
+        let slot = &mut self.slots[s.id as usize * self.window as usize + (s.step % self.window) as usize];
+        if (s.step + 1, s.cell) > *slot {
+            *slot = (s.step + 1, s.cell);
+        }
+    }
+
+    /// The sightings still inside the window at step `t` (age `t - step < window`).
+    pub fn live(&self, t: u32) -> impl Iterator<Item = Sighting> + '_ {
+        let w = self.window as usize;
+        self.slots.iter().enumerate().filter_map(move |(i, &(s1, cell))| {
+            let step = s1.checked_sub(1)?;
+            (step <= t && t - step < self.window).then_some(Sighting {
+                id: (i / w) as u16,
+                step,
+                cell,
+            })
+        })
+    }
+
+    /// The newest live sighting of `id` at step `t`.
+    pub fn newest(&self, id: u16, t: u32) -> Option<Sighting> {
+        let w = self.window as usize;
+        let row = &self.slots[id as usize * w..(id as usize + 1) * w];
+        row.iter()
+            .filter_map(|&(s1, cell)| {
+                let step = s1.checked_sub(1)?;
+                (step <= t && t - step < self.window).then_some(Sighting { id, step, cell })
+            })
+            .max_by_key(|s| s.step)
+    }
+}
+
+/// Decayed value `max(0, 1 - age / period)` of a sighting (eqs. 14-15, 18-19), computed from
+/// integer steps so that it carries no float residue.
+#[inline]
+pub fn decayed(t: u32, step: u32, period: u32) -> f32 {
+    let age = t.saturating_sub(step);
+    if age >= period {
+        0.0
+    } else {
+        (period - age) as f32 / period as f32
+    }
+}
+
+/// What a UAV knows of the world: MC with tiles, MU and MT sighting tables.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Knowledge {
+    layout: TileLayout,
+    cells: StampGrid,
+    tile_version: Vec<u32>,
+    uavs: SightingTable,
+    targets: SightingTable,
+}
+
+/// Why a delta was refused (it is then not applied at all).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DeltaError {
+    /// The flat tile arrays disagree in length.
+    #[error("delta has {ids} tile ids, {versions} versions and {stamps} stamps (need {ids} x {TILE_CELLS})")]
+    Shape {
+        /// Tile ids.
+        ids: usize,
+        /// Tile versions.
+        versions: usize,
+        /// Stamps.
+        stamps: usize,
+    },
+    /// A tile id beyond the grid's tiling.
+    #[error("tile id {id} out of range 0..{count}")]
+    TileId {
+        /// The id given.
+        id: u32,
+        /// Number of tiles.
+        count: usize,
+    },
+    /// A stamp later than the step the delta claims.
+    #[error("stamp {stamp} is later than step {step} + 1")]
+    Stamp {
+        /// The raw stamp.
+        stamp: u16,
+        /// The delta's step.
+        step: u32,
+    },
+    /// A sender id that is not one of the mission's UAVs.
+    #[error("sender {id} is not a UAV of this mission (0..{uavs})")]
+    Sender {
+        /// The id given.
+        id: u16,
+        /// Number of UAVs.
+        uavs: usize,
+    },
+    /// A sighting with an unknown id, a cell off the grid or a step after the delta's.
+    #[error("sighting {0:?} is out of range")]
+    Sighting(Sighting),
+}
+
+/// The part of a UAV's knowledge sent to a peer: tiles of MC with their versions, plus all
+/// live sightings. Buffers are reused between steps.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct MapDelta {
+    /// The UAV whose knowledge this is.
+    pub from: u16,
+    /// The step at which it was taken.
+    pub step: u32,
+    /// Highest tile version of the sender at that time.
+    pub version: u32,
+    /// Ids of the tiles included.
+    pub tile_ids: Vec<u32>,
+    /// The sender's version of each included tile.
+    pub tile_versions: Vec<u32>,
+    /// `TILE_CELLS` raw stamps (`step + 1`) per included tile, row-major within the tile.
+    pub stamps: Vec<u16>,
+    /// Live MU sightings (other UAVs).
+    pub uav_sightings: Vec<Sighting>,
+    /// Live MT sightings (targets).
+    pub target_sightings: Vec<Sighting>,
+}
+
+impl MapDelta {
+    /// Empties the delta, keeping its buffers.
+    pub fn clear(&mut self) {
+        self.tile_ids.clear();
+        self.tile_versions.clear();
+        self.stamps.clear();
+        self.uav_sightings.clear();
+        self.target_sightings.clear();
+    }
+
+    /// The stamps of the `i`-th included tile.
+    pub fn tile(&self, i: usize) -> &[u16] {
+        &self.stamps[i * TILE_CELLS..(i + 1) * TILE_CELLS]
+    }
+
+    /// Approximate payload size in bytes (tiles, versions, sightings).
+    pub fn payload_bytes(&self) -> usize {
+        self.tile_ids.len() * (8 + 2 * TILE_CELLS)
+            + (self.uav_sightings.len() + self.target_sightings.len()) * 10
+    }
+}
+
+/// Checks a delta against a tiling and the numbers of UAV and target ids: array shapes, tile
+/// ids, stamps no later than the delta's step, sightings with known ids, on-grid cells and no
+/// later than the delta's step.
+pub fn check_delta(
+    d: &MapDelta,
+    layout: TileLayout,
+    uav_ids: usize,
+    target_ids: usize,
+) -> Result<(), DeltaError> {
+    let n = d.tile_ids.len();
+    if d.tile_versions.len() != n || d.stamps.len() != n * TILE_CELLS {
+        return Err(DeltaError::Shape {
+            ids: n,
+            versions: d.tile_versions.len(),
+            stamps: d.stamps.len(),
+        });
+    }
+    let count = layout.count();
+    if let Some(&id) = d.tile_ids.iter().find(|&&id| id as usize >= count) {
+        return Err(DeltaError::TileId { id, count });
+    }
+    let max_stamp = d.step.saturating_add(1).min(u32::from(u16::MAX)) as u16;
+    if let Some(&stamp) = d.stamps.iter().find(|&&s| s > max_stamp) {
+        return Err(DeltaError::Stamp { stamp, step: d.step });
+    }
+    let bad = |s: &Sighting, ids: usize| {
+        s.id as usize >= ids || !layout.grid.contains(s.cell) || s.step > d.step
+    };
+    if let Some(s) = d.uav_sightings.iter().find(|s| bad(s, uav_ids)) {
+        return Err(DeltaError::Sighting(*s));
+    }
+    if let Some(s) = d.target_sightings.iter().find(|s| bad(s, target_ids)) {
+        return Err(DeltaError::Sighting(*s));
+    }
+    Ok(())
+}
+
+impl Knowledge {
+    /// Empty maps for a grid, `uavs` UAV ids and `targets` target ids, remembering sightings
+    /// for `window` steps.
+    pub fn new(grid: Grid, uavs: usize, targets: usize, window: u32) -> Self {
+        let layout = TileLayout::new(grid);
+        Self {
+            layout,
+            cells: StampGrid::new(grid),
+            tile_version: vec![0; layout.count()],
+            uavs: SightingTable::new(uavs, window),
+            targets: SightingTable::new(targets, window),
+        }
+    }
+
+    /// MC as a stamp grid.
+    pub fn cells(&self) -> &StampGrid {
+        &self.cells
+    }
+
+    /// MU sightings.
+    pub fn uavs(&self) -> &SightingTable {
+        &self.uavs
+    }
+
+    /// MT sightings.
+    pub fn targets(&self) -> &SightingTable {
+        &self.targets
+    }
+
+    /// The tiling of MC.
+    pub fn layout(&self) -> TileLayout {
+        self.layout
+    }
+
+    /// Version of each tile.
+    pub fn tile_versions(&self) -> &[u32] {
+        &self.tile_version
+    }
+
+    /// Highest tile version.
+    pub fn version(&self) -> u32 {
+        self.tile_version.iter().copied().max().unwrap_or(0)
+    }
+
+    /// Records the FOV around `centre` as observed at step `t` (sensing).
+    pub fn observe_fov(&mut self, footprint: &Footprint, centre: Cell, t: u32) {
+        let layout = self.layout;
+        let versions = &mut self.tile_version;
+        let v = sense_version(t);
+        self.cells.observe(footprint, centre, t, |x, lo, hi| {
+            let mut y = lo;
+            while y < hi {
+                versions[layout.tile_of(x, y)] = v;
+                y = (y / TILE + 1) * TILE;
+            }
+        });
+    }
+
+    /// Records that UAV `id` was at `cell` at step `t`.
+    pub fn record_uav(&mut self, id: u16, cell: Cell, t: u32) {
+        self.uavs.record(Sighting { id, step: t, cell });
+    }
+
+    /// Records that target `id` was at `cell` at step `t`.
+    pub fn record_target(&mut self, id: u16, cell: Cell, t: u32) {
+        self.targets.record(Sighting { id, step: t, cell });
+    }
+
+    /// Writes into `out` the tiles with a version above `since` and every sighting live at
+    /// step `t`.
+    pub fn delta_since(&self, from: u16, since: u32, t: u32, out: &mut MapDelta) {
+        out.clear();
+        out.from = from;
+        out.step = t;
+        out.version = self.version();
+        for (id, &v) in self.tile_version.iter().enumerate() {
+            if v > since {
+                out.tile_ids.push(id as u32);
+                out.tile_versions.push(v);
+                let start = out.stamps.len();
+                out.stamps.resize(start + TILE_CELLS, 0);
+                self.layout
+                    .gather(id, self.cells.raw(), &mut out.stamps[start..]);
+            }
+        }
+        out.uav_sightings.extend(self.uavs.live(t));
+        out.target_sightings.extend(self.targets.live(t));
+    }
+
+    /// Checks that a delta fits these maps: shapes, tile ids, stamps, sighting ids and cells.
+    pub fn check(&self, d: &MapDelta) -> Result<(), DeltaError> {
+        check_delta(d, self.layout, self.uavs.ids(), self.targets.ids())
+    }
+
+    /// Merges a peer's delta at step `t` (element-wise max). The delta is checked first and
+    /// refused whole if it does not fit.
+    pub fn merge(&mut self, d: &MapDelta, t: u32) -> Result<(), DeltaError> {
+        self.check(d)?;
+        let w = self.cells.grid().width as usize;
+        let v = merge_version(t);
+        for (i, &id) in d.tile_ids.iter().enumerate() {
+            let id = id as usize;
+            let (x0, y0, nx, ny) = self.layout.extent(id);
+            let tile = d.tile(i);
+            let mut changed = false;
+            for dx in 0..nx as usize {
+                let row = (x0 as usize + dx) * w + y0 as usize;
+                for dy in 0..ny as usize {
+                    changed |= self.cells.raise(row + dy, tile[dx * TILE as usize + dy]);
+                }
+            }
+            if changed {
+                self.tile_version[id] = v;
+            }
+        }
+        for &s in &d.uav_sightings {
+            self.uavs.record(s);
+        }
+        for &s in &d.target_sightings {
+            self.targets.record(s);
+        }
+        Ok(())
+    }
+
+    /// MU value at `cell` and step `t` as seen by UAV `own` (its own trail excluded).
+    pub fn uav_value(&self, own: u16, cell: Cell, t: u32, decay: u32) -> f32 {
+        self.uavs
+            .live(t)
+            .filter(|s| s.id != own && s.cell == cell)
+            .map(|s| decayed(t, s.step, decay))
+            .fold(0.0, f32::max)
+    }
+
+    /// MT value at `cell` and step `t`.
+    pub fn target_value(&self, cell: Cell, t: u32, decay: u32) -> f32 {
+        self.targets
+            .live(t)
+            .filter(|s| s.cell == cell)
+            .map(|s| decayed(t, s.step, decay))
+            .fold(0.0, f32::max)
+    }
+
+    /// `min(sum over cells of the MT value, 1)` at step `t` (h_r1, eq. 31).
+    pub fn target_value_sum_clipped(&self, t: u32, decay: u32) -> f64 {
+        let mut best: Vec<(Cell, u32)> = Vec::new();
+        for s in self.targets.live(t) {
+            if decayed(t, s.step, decay) > 0.0 {
+                match best.iter_mut().find(|(c, _)| *c == s.cell) {
+                    Some(e) => e.1 = e.1.max(s.step),
+                    None => best.push((s.cell, s.step)),
+                }
+            }
+        }
+        let sum: f64 = best
+            .iter()
+            .map(|&(_, step)| f64::from(decayed(t, step, decay)))
+            .sum();
+        sum.min(1.0)
+    }
+
+    /// Writes the 4-channel crop centred on `centre` (spec §4) into `out`
+    /// (`4 * crop * crop` floats, NCHW for one sample).
+    pub fn write_observation(&self, own: u16, centre: Cell, t: u32, p: ObsParams, out: &mut [f32]) {
+        let c = p.crop as i32;
+        let plane = (c * c) as usize;
+        assert_eq!(out.len(), 4 * plane, "observation buffer must hold 4 x crop x crop");
+        let (o1, rest) = out.split_at_mut(plane);
+        let (o2, rest) = rest.split_at_mut(plane);
+        let (o3, o4) = rest.split_at_mut(plane);
+        o3.fill(0.0);
+        o4.fill(0.0);
+        let grid = self.cells.grid();
+        let half = c / 2;
+        let inv_t = if t == 0 { 0.0 } else { 1.0 / t as f32 };
+        let raw = self.cells.raw();
+        let y0 = centre.y - half;
+        let lo = (-y0).clamp(0, c) as usize;
+        let hi = (grid.width - y0).clamp(0, c) as usize;
+        for k in 0..c {
+            let x = centre.x + k - half;
+            let row = (k * c) as usize..((k + 1) * c) as usize;
+            let (r1, r2) = (&mut o1[row.clone()], &mut o2[row]);
+            if x < 0 || x >= grid.length || lo >= hi {
+                r1.fill(1.0);
+                r2.fill(1.0);
+                continue;
+            }
+            r1[..lo].fill(1.0);
+            r1[lo..hi].fill(0.0);
+            r1[hi..].fill(1.0);
+            r2[..lo].fill(1.0);
+            r2[hi..].fill(1.0);
+            let src = x as usize * grid.width as usize + (y0 + lo as i32) as usize;
+            for (o, &s) in r2[lo..hi].iter_mut().zip(&raw[src..src + (hi - lo)]) {
+                *o = f32::from(s.saturating_sub(1)) * inv_t;
+            }
+        }
+        o1[(half * c + half) as usize] = 1.0;
+        let index = |cell: Cell| {
+            let (k, l) = (cell.x - centre.x + half, cell.y - centre.y + half);
+            (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
+        };
+        for s in self.uavs.live(t) {
+            if s.id != own {
+                if let Some(i) = index(s.cell) {
+                    o3[i] = o3[i].max(decayed(t, s.step, p.uav_decay));
+                }
+            }
+        }
+        for s in self.targets.live(t) {
+            if let Some(i) = index(s.cell) {
+                o4[i] = o4[i].max(decayed(t, s.step, p.target_decay));
+            }
+        }
+    }
+}
+
+/// What the observation crop needs besides the maps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ObsParams {
+    /// C_input.
+    pub crop: u32,
+    /// t_U.
+    pub uav_decay: u32,
+    /// t_T.
+    pub target_decay: u32,
+}
+
+impl ObsParams {
+    /// The crop parameters of a mission.
+    pub fn of(cfg: &crate::config::MissionConfig) -> Self {
+        Self {
+            crop: cfg.crop,
+            uav_decay: cfg.uav_decay,
+            target_decay: cfg.target_decay,
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! The per-UAV reward of eqs. 28-35 (spec §6). Pure functions of the terms' inputs, so that
+//! each term can be checked by hand; [`crate::sim::Mission`] gathers the inputs.
+
+use crate::config::RewardWeights;
+
+/// The seven terms of one UAV's reward at one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RewardTerms {
+    /// l_r1.
+    pub local_tracking: f64,
+    /// g_r1.
+    pub global_tracking: f64,
+    /// h_r1.
+    pub history_tracking: f64,
+    /// l_r2.
+    pub local_exploration: f64,
+    /// g_r2.
+    pub global_exploration: f64,
+    /// r3 (<= 0).
+    pub proximity: f64,
+    /// r4 (-5 or 0).
+    pub boundary: f64,
+}
+
+impl RewardTerms {
+    /// r = sum of the weighted tracking and exploration terms, plus r3 and r4 (eq. 35).
+    pub fn total(&self, w: &RewardWeights) -> f64 {
+        w.local_tracking * self.local_tracking
+            + w.global_tracking * self.global_tracking
+            + w.history_tracking * self.history_tracking
+            + w.local_exploration * self.local_exploration
+            + w.global_exploration * self.global_exploration
+            + self.proximity
+            + self.boundary
+    }
+}
+
+/// l_r1 = min(sum over targets with d < d_s of d_s / (20 d), 1), d = 0 counted as 1.
+pub fn local_tracking(sensing_range: f64, target_distances: impl IntoIterator<Item = f64>) -> f64 {
+    target_distances
+        .into_iter()
+        .filter(|&d| d < sensing_range)
+        .map(|d| sensing_range / (20.0 * if d == 0.0 { 1.0 } else { d }))
+        .sum::<f64>()
+        .min(1.0)
+}
+
+/// l_r2 and g_r2: min(C_L C_W (beta_t - beta_{t-1}) / (M d_s), 1), no lower clip.
+pub fn exploration(cells: usize, uavs: u32, sensing_range: f64, beta: f64, beta_prev: f64) -> f64 {
+    (cells as f64 * (beta - beta_prev) / (f64::from(uavs) * sensing_range)).min(1.0)
+}
+
+/// beta_t = stamp_sum / (t * cells); 0 at t = 0.
+pub fn exploration_rate(stamp_sum: u64, t: u32, cells: usize) -> f64 {
+    if t == 0 {
+        0.0
+    } else {
+        stamp_sum as f64 / (f64::from(t) * cells as f64)
+    }
+}
+
+/// r3: sum over the other UAVs of -0.2 if 0.8 d_s <= d < d_s, -0.5 if 0.5 d_s <= d < 0.8 d_s,
+/// -1 if d < 0.5 d_s.
+pub fn proximity(sensing_range: f64, uav_distances: impl IntoIterator<Item = f64>) -> f64 {
+    uav_distances
+        .into_iter()
+        .map(|d| {
+            if d < 0.5 * sensing_range {
+                -1.0
+            } else if d < 0.8 * sensing_range {
+                -0.5
+            } else if d < sensing_range {
+                -0.2
+            } else {
+                0.0
+            }
+        })
+        .sum()
+}
+
+/// r4: -5 when the chosen move would have left the grid.
+pub fn boundary(rejected: bool) -> f64 {
+    if rejected {
+        -5.0
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_tracking_by_hand() {
+        // d_s = 5: targets at 0 (counts as 1 -> 0.25), 2 (0.125), 5 (not < d_s).
+        assert!((local_tracking(5.0, [0.0, 2.0, 5.0]) - 0.375).abs() < 1e-12);
+        // Clipped at 1: five targets on the UAV's cell give 1.25.
+        assert_eq!(local_tracking(5.0, [0.0; 5]), 1.0);
+        assert_eq!(local_tracking(5.0, []), 0.0);
+    }
+
+    #[test]
+    fn exploration_by_hand() {
+        // 2500 cells, M = 5, d_s = 5: beta gains 0.004 -> 2500 * 0.004 / 25 = 0.4.
+        assert!((exploration(2500, 5, 5.0, 0.014, 0.010) - 0.4).abs() < 1e-12);
+        assert_eq!(exploration(2500, 5, 5.0, 0.5, 0.0), 1.0);
+        // No lower clip.
+        assert!((exploration(2500, 5, 5.0, 0.0, 0.01) + 1.0).abs() < 1e-12);
+        assert!((exploration_rate(30, 3, 10) - 1.0).abs() < 1e-12);
+        assert_eq!(exploration_rate(30, 0, 10), 0.0);
+    }
+
+    #[test]
+    fn proximity_by_hand() {
+        // d_s = 5: 4.0 -> -0.2, 3.9 -> -0.5, 2.5 -> -0.5, 2.4 -> -1, 5 -> 0.
+        assert!((proximity(5.0, [4.0, 3.9, 2.5, 2.4, 5.0]) + 2.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn total_weights_each_term() {
+        let t = RewardTerms {
+            local_tracking: 1.0,
+            global_tracking: 0.5,
+            history_tracking: 1.0,
+            local_exploration: 0.5,
+            global_exploration: -1.0,
+            proximity: -0.2,
+            boundary: boundary(true),
+        };
+        let expect = 0.6 + 0.1 + 0.2 + 0.35 - 0.3 - 0.2 - 5.0;
+        assert!((t.total(&RewardWeights::default()) - expect).abs() < 1e-12);
+        assert_eq!(boundary(false), 0.0);
+    }
+}
