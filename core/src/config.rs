@@ -160,34 +160,47 @@ impl MissionConfig {
     /// Checks every field against its allowed range; the first violation is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let side = 1..=MAX_GRID_SIDE;
-        check(side.contains(&self.grid_length), "grid_length", self.grid_length, || {
-            format!("must be in 1..={MAX_GRID_SIDE}")
-        })?;
-        check(side.contains(&self.grid_width), "grid_width", self.grid_width, || {
-            format!("must be in 1..={MAX_GRID_SIDE}")
-        })?;
+        check(
+            side.contains(&self.grid_length),
+            "grid_length",
+            self.grid_length,
+            || format!("must be in 1..={MAX_GRID_SIDE}"),
+        )?;
+        check(
+            side.contains(&self.grid_width),
+            "grid_width",
+            self.grid_width,
+            || format!("must be in 1..={MAX_GRID_SIDE}"),
+        )?;
         let cells = u64::from(self.grid_length) * u64::from(self.grid_width);
         let max_uavs = u64::from(MAX_UAVS).min(cells);
         check(
             self.uavs >= 1 && u64::from(self.uavs) <= max_uavs,
             "uavs",
             self.uavs,
-            || format!("must be in 1..={max_uavs} (UAVs start on distinct cells; at most {MAX_UAVS})"),
+            || {
+                format!(
+                    "must be in 1..={max_uavs} (UAVs start on distinct cells; at most {MAX_UAVS})"
+                )
+            },
         )?;
         check(self.targets <= MAX_TARGETS, "targets", self.targets, || {
             format!("must be in 0..={MAX_TARGETS}")
         })?;
-        check((1..=MAX_STEPS).contains(&self.steps), "steps", self.steps, || {
-            format!("must be in 1..={MAX_STEPS}")
-        })?;
+        check(
+            (1..=MAX_STEPS).contains(&self.steps),
+            "steps",
+            self.steps,
+            || format!("must be in 1..={MAX_STEPS}"),
+        )?;
         let smaller_side = f64::from(self.grid_length.min(self.grid_width));
         check(
             self.sensing_range.is_finite()
-                && self.sensing_range >= 0.0
+                && self.sensing_range > 0.0
                 && self.sensing_range <= smaller_side,
             "sensing_range",
             self.sensing_range,
-            || format!("must be in [0, {smaller_side}] (the grid's smaller side)"),
+            || format!("must be in (0, {smaller_side}] (the grid's smaller side)"),
         )?;
         check(
             self.comm_range.is_finite() && self.comm_range >= 0.0,
@@ -198,9 +211,12 @@ impl MissionConfig {
         check(self.uav_decay >= 1, "uav_decay", self.uav_decay, || {
             "must be >= 1".into()
         })?;
-        check(self.target_decay >= 1, "target_decay", self.target_decay, || {
-            "must be >= 1".into()
-        })?;
+        check(
+            self.target_decay >= 1,
+            "target_decay",
+            self.target_decay,
+            || "must be >= 1".into(),
+        )?;
         check(
             self.crop >= 1 && self.crop % 2 == 1 && self.crop <= 2 * MAX_GRID_SIDE + 1,
             "crop",
@@ -242,7 +258,9 @@ impl MissionConfig {
     /// Steps a sighting stays useful to any reader: the MU and MT decay periods, and the
     /// 10-step age window that PAMTS and A-CMOMMT use for remembered targets.
     pub fn sighting_window(&self) -> u32 {
-        self.uav_decay.max(self.target_decay).max(SIGHTING_AGE_LIMIT + 1)
+        self.uav_decay
+            .max(self.target_decay)
+            .max(SIGHTING_AGE_LIMIT + 1)
     }
 }
 
@@ -270,6 +288,7 @@ mod tests {
         assert_eq!(err(|c| c.grid_width = 0).field, "grid_width");
         assert_eq!(err(|c| c.sensing_range = 51.0).field, "sensing_range");
         assert_eq!(err(|c| c.sensing_range = f64::NAN).field, "sensing_range");
+        assert_eq!(err(|c| c.sensing_range = 0.0).field, "sensing_range");
         let e = err(|c| {
             c.grid_length = 2;
             c.grid_width = 2;

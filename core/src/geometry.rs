@@ -4,7 +4,9 @@ use crate::config::{FovShape, MissionConfig};
 use serde::{Deserialize, Serialize};
 
 /// A grid cell, `x` in `[0, C_L)`, `y` in `[0, C_W)` (signed so that offsets may leave the grid).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, Default)]
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize, Default,
+)]
 pub struct Cell {
     /// Index along the grid length.
     pub x: i32,
@@ -184,7 +186,10 @@ impl Footprint {
 
     /// Number of offsets (cells of the footprint on an unbounded grid).
     pub fn len(&self) -> usize {
-        self.half_width.iter().map(|&w| (2 * w + 1).max(0) as usize).sum()
+        self.half_width
+            .iter()
+            .map(|&w| (2 * w + 1).max(0) as usize)
+            .sum()
     }
 
     /// Whether the footprint is empty (never: the own cell is always sensed).
@@ -229,7 +234,10 @@ mod tests {
     #[test]
     fn runs_are_clipped_to_the_grid() {
         let f = Footprint::new(FovShape::Disc, 5.0);
-        let g = Grid { length: 50, width: 50 };
+        let g = Grid {
+            length: 50,
+            width: 50,
+        };
         let n: i32 = f.runs(g, Cell::new(0, 0)).map(|(_, lo, hi)| hi - lo).sum();
         // Quarter disc including the axes: cells with x,y >= 0 and x^2+y^2 <= 25.
         let expect = (0..=5)

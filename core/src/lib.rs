@@ -13,6 +13,7 @@ pub mod relay;
 pub mod reward;
 pub mod rng;
 pub mod sim;
+pub mod sweep;
 pub mod targets;
 pub mod world;
 

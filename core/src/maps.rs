@@ -200,7 +200,8 @@ impl SightingTable {
     /// lattice even for inconsistent input). The id must be below [`Self::ids`].
     #[inline]
     pub fn record(&mut self, s: Sighting) {
-        let slot = &mut self.slots[s.id as usize * self.window as usize + (s.step % self.window) as usize];
+        let slot =
+            &mut self.slots[s.id as usize * self.window as usize + (s.step % self.window) as usize];
         if (s.step + 1, s.cell) > *slot {
             *slot = (s.step + 1, s.cell);
         }
@@ -209,14 +210,17 @@ impl SightingTable {
     /// The sightings still inside the window at step `t` (age `t - step < window`).
     pub fn live(&self, t: u32) -> impl Iterator<Item = Sighting> + '_ {
         let w = self.window as usize;
-        self.slots.iter().enumerate().filter_map(move |(i, &(s1, cell))| {
-            let step = s1.checked_sub(1)?;
-            (step <= t && t - step < self.window).then_some(Sighting {
-                id: (i / w) as u16,
-                step,
-                cell,
+        self.slots
+            .iter()
+            .enumerate()
+            .filter_map(move |(i, &(s1, cell))| {
+                let step = s1.checked_sub(1)?;
+                (step <= t && t - step < self.window).then_some(Sighting {
+                    id: (i / w) as u16,
+                    step,
+                    cell,
+                })
             })
-        })
     }
 
     /// The newest live sighting of `id` at step `t`.
@@ -363,7 +367,10 @@ pub fn check_delta(
     }
     let max_stamp = d.step.saturating_add(1).min(u32::from(u16::MAX)) as u16;
     if let Some(&stamp) = d.stamps.iter().find(|&&s| s > max_stamp) {
-        return Err(DeltaError::Stamp { stamp, step: d.step });
+        return Err(DeltaError::Stamp {
+            stamp,
+            step: d.step,
+        });
     }
     let bad = |s: &Sighting, ids: usize| {
         s.id as usize >= ids || !layout.grid.contains(s.cell) || s.step > d.step
@@ -542,7 +549,11 @@ impl Knowledge {
     pub fn write_observation(&self, own: u16, centre: Cell, t: u32, p: ObsParams, out: &mut [f32]) {
         let c = p.crop as i32;
         let plane = (c * c) as usize;
-        assert_eq!(out.len(), 4 * plane, "observation buffer must hold 4 x crop x crop");
+        assert_eq!(
+            out.len(),
+            4 * plane,
+            "observation buffer must hold 4 x crop x crop"
+        );
         let (o1, rest) = out.split_at_mut(plane);
         let (o2, rest) = rest.split_at_mut(plane);
         let (o3, o4) = rest.split_at_mut(plane);

@@ -50,7 +50,10 @@ impl Estimate {
         let v: Vec<f64> = values.into_iter().collect();
         let n = v.len() as f64;
         if v.is_empty() {
-            return Self { mean: f64::NAN, se: f64::NAN };
+            return Self {
+                mean: f64::NAN,
+                se: f64::NAN,
+            };
         }
         let mean = v.iter().sum::<f64>() / n;
         let se = if v.len() < 2 {

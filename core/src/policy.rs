@@ -1,10 +1,10 @@
 //! The seam between an agent and whatever chooses its moves.
 
+use crate::agent::Sensing;
 use crate::config::MissionConfig;
 use crate::geometry::{Action, Cell, Footprint, Grid};
 use crate::maps::{Knowledge, ObsParams};
 use crate::rng::Rng;
-use crate::agent::Sensing;
 
 /// Everything a policy may use: one UAV's own sensing and merged maps, and the mission's
 /// public parameters. Never the world's truth.

@@ -63,7 +63,10 @@ impl Mission {
     pub fn set_order(&mut self, order: Vec<usize>) {
         let mut sorted = order.clone();
         sorted.sort_unstable();
-        assert!(sorted.iter().copied().eq(0..self.agents.len()), "order must be a permutation");
+        assert!(
+            sorted.iter().copied().eq(0..self.agents.len()),
+            "order must be a permutation"
+        );
         self.order = order;
     }
 
@@ -160,7 +163,13 @@ impl Mission {
                 local_tracking: reward::local_tracking(d_s, near(me, target_cells, None, reach2)),
                 global_tracking,
                 history_tracking: k.target_value_sum_clipped(t, cfg.target_decay),
-                local_exploration: reward::exploration(cells, cfg.uavs, d_s, beta, self.agent_beta[i]),
+                local_exploration: reward::exploration(
+                    cells,
+                    cfg.uavs,
+                    d_s,
+                    beta,
+                    self.agent_beta[i],
+                ),
                 global_exploration,
                 proximity: reward::proximity(d_s, near(me, uav_cells, Some(i), reach2)),
                 boundary: reward::boundary(self.world.rejected()[i]),
@@ -196,7 +205,9 @@ impl Mission {
     pub fn run(config: MissionConfig, factory: &dyn PolicyFactory) -> Result<Episode, ConfigError> {
         let mut mission = Mission::new(config)?;
         let m = mission.agents.len();
-        let mut policies: Vec<_> = (0..m as u16).map(|i| factory.build(&mission.config, i)).collect();
+        let mut policies: Vec<_> = (0..m as u16)
+            .map(|i| factory.build(&mission.config, i))
+            .collect();
         let mut actions = vec![Action::STAY; m];
         let mut tracks = Vec::with_capacity(mission.config.steps as usize + 1);
         tracks.push(mission.world.uav_cells().to_vec());
@@ -258,7 +269,9 @@ impl VecMission {
             missions: Vec::with_capacity(envs),
             next_episode: 0,
         };
-        v.missions = (0..envs).map(|_| v.next_mission()).collect::<Result<_, _>>()?;
+        v.missions = (0..envs)
+            .map(|_| v.next_mission())
+            .collect::<Result<_, _>>()?;
         Ok(v)
     }
 

@@ -158,7 +158,10 @@ mod tests {
                 for k in 0..t.len() {
                     assert!(g.contains(t.cell(k)), "{motion:?} target {k} left the grid");
                     let moved = (t.x[k] - before[k].0).hypot(t.y[k] - before[k].1);
-                    assert!(moved <= t.speed[k] + 1e-9, "{motion:?} target {k} moved {moved}");
+                    assert!(
+                        moved <= t.speed[k] + 1e-9,
+                        "{motion:?} target {k} moved {moved}"
+                    );
                     assert!(t.speed[k] < 0.9);
                 }
             }

@@ -31,7 +31,10 @@ impl Policy for RandomWaypoint {
         let grid = view.grid();
         let goal = match self.goal {
             Some(g) if g != here => g,
-            _ => Cell::new(rng.random_range(0..grid.length), rng.random_range(0..grid.width)),
+            _ => Cell::new(
+                rng.random_range(0..grid.length),
+                rng.random_range(0..grid.width),
+            ),
         };
         self.goal = Some(goal);
         step_towards(here, goal)

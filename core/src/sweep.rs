@@ -1,0 +1,137 @@
+//! The paper's evaluation sweeps (spec §9, Figs. 7-10) as pure data.
+//!
+//! Each [`Figure`] varies one parameter of an otherwise default [`MissionConfig`] over five
+//! values; [`Figure::apply`] writes a value into a configuration. Running the episodes and
+//! writing results is left to the callers (the `argus sweep` command).
+
+use crate::MissionConfig;
+
+/// One of the paper's sweeps: a parameter and the values it takes.
+#[derive(Clone, Copy, Debug)]
+pub struct Figure {
+    /// Figure number in the paper (7..=10).
+    pub number: u32,
+    /// Name of the swept parameter, as a scenario key (`grid_side` sets both grid sides).
+    pub parameter: &'static str,
+    /// Human-readable axis label.
+    pub label: &'static str,
+    /// The values, in increasing order.
+    pub values: &'static [u32],
+    setter: fn(&mut MissionConfig, u32),
+}
+
+impl Figure {
+    /// Writes `value` of the swept parameter into `config`.
+    pub fn apply(&self, config: &mut MissionConfig, value: u32) {
+        (self.setter)(config, value);
+    }
+
+    /// A copy of `base` with the swept parameter set to `value`.
+    pub fn configure(&self, base: &MissionConfig, value: u32) -> MissionConfig {
+        let mut c = base.clone();
+        self.apply(&mut c, value);
+        c
+    }
+}
+
+/// Figs. 7-10 of the paper, in order.
+pub const FIGURES: [Figure; 4] = [
+    Figure {
+        number: 7,
+        parameter: "uavs",
+        label: "number of UAVs M",
+        values: &[2, 5, 10, 15, 20],
+        setter: |c, v| c.uavs = v,
+    },
+    Figure {
+        number: 8,
+        parameter: "steps",
+        label: "mission length T (steps)",
+        values: &[100, 200, 300, 400, 500],
+        setter: |c, v| c.steps = v,
+    },
+    Figure {
+        number: 9,
+        parameter: "grid_side",
+        label: "grid side C_L = C_W (cells)",
+        values: &[25, 50, 75, 100, 125],
+        setter: |c, v| {
+            c.grid_length = v;
+            c.grid_width = v;
+        },
+    },
+    Figure {
+        number: 10,
+        parameter: "comm_range",
+        label: "communication range d_c (cells)",
+        values: &[0, 5, 10, 15, 20],
+        setter: |c, v| c.comm_range = f64::from(v),
+    },
+];
+
+/// The sweep of paper figure `number`, if it is one of 7..=10.
+pub fn figure(number: u32) -> Option<&'static Figure> {
+    FIGURES.iter().find(|f| f.number == number)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn figures_set_their_parameter_and_nothing_else() {
+        let base = MissionConfig::default();
+        let c = figure(7).unwrap().configure(&base, 15);
+        assert_eq!(
+            c,
+            MissionConfig {
+                uavs: 15,
+                ..base.clone()
+            }
+        );
+        let c = figure(8).unwrap().configure(&base, 400);
+        assert_eq!(
+            c,
+            MissionConfig {
+                steps: 400,
+                ..base.clone()
+            }
+        );
+        let c = figure(9).unwrap().configure(&base, 75);
+        assert_eq!(
+            c,
+            MissionConfig {
+                grid_length: 75,
+                grid_width: 75,
+                ..base.clone()
+            }
+        );
+        let c = figure(10).unwrap().configure(&base, 0);
+        assert_eq!(
+            c,
+            MissionConfig {
+                comm_range: 0.0,
+                ..base.clone()
+            }
+        );
+        assert!(figure(6).is_none());
+    }
+
+    #[test]
+    fn every_point_is_valid_and_the_defaults_are_swept() {
+        let base = MissionConfig::default();
+        for f in &FIGURES {
+            assert_eq!(f.values.len(), 5);
+            assert!(f.values.windows(2).all(|w| w[0] < w[1]));
+            for &v in f.values {
+                f.configure(&base, v).validate().unwrap();
+            }
+            // Each sweep passes through the default setting.
+            assert!(
+                f.values.iter().any(|&v| f.configure(&base, v) == base),
+                "fig {}",
+                f.number
+            );
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! Properties of the maps: merging is a semilattice join, decayed values equal the paper's
+//! float recursion, crops equal a dense reference.
+
+use argus_core::geometry::{Cell, Footprint, Grid};
+use argus_core::maps::{decayed, Knowledge, MapDelta, ObsParams};
+use argus_core::FovShape;
+use proptest::prelude::*;
+
+const GRID: Grid = Grid {
+    length: 19,
+    width: 13,
+};
+const UAVS: usize = 4;
+const TARGETS: usize = 5;
+const WINDOW: u32 = 11;
+
+/// A random history: FOV observations, UAV and target sightings, at steps up to `t`.
+#[derive(Clone, Debug)]
+struct History {
+    events: Vec<(u8, u16, i32, i32, u32)>,
+}
+
+fn history(t: u32) -> impl Strategy<Value = History> {
+    prop::collection::vec(
+        (0u8..3, 0u16..5, 0..GRID.length, 0..GRID.width, 0..=t),
+        0..25,
+    )
+    .prop_map(|events| History { events })
+}
+
+fn build(h: &History) -> Knowledge {
+    let fp = Footprint::new(FovShape::Disc, 3.0);
+    let mut k = Knowledge::new(GRID, UAVS, TARGETS, WINDOW);
+    let mut events = h.events.clone();
+    // Sensing happens in step order.
+    events.sort_by_key(|e| e.4);
+    for (kind, id, x, y, step) in events {
+        let c = Cell::new(x, y);
+        match kind {
+            0 => k.observe_fov(&fp, c, step),
+            1 => k.record_uav(id % UAVS as u16, c, step),
+            _ => k.record_target(id % TARGETS as u16, c, step),
+        }
+    }
+    k
+}
+
+const T: u32 = 30;
+
+fn full(k: &Knowledge, from: u16) -> MapDelta {
+    let mut d = MapDelta::default();
+    k.delta_since(from, 0, T, &mut d);
+    d
+}
+
+/// What every reader sees: raw MC, MU values per reader, MT values.
+fn readings(k: &Knowledge) -> (Vec<u16>, Vec<f32>) {
+    let mut values = Vec::new();
+    for i in 0..GRID.cells() {
+        let c = GRID.cell(i);
+        for own in 0..UAVS as u16 {
+            values.push(k.uav_value(own, c, T, 5));
+        }
+        values.push(k.target_value(c, T, 8));
+    }
+    (k.cells().raw().to_vec(), values)
+}
+
+fn merged(a: &Knowledge, b: &Knowledge) -> Knowledge {
+    let mut m = a.clone();
+    m.merge(&full(b, 1), T).unwrap();
+    m
+}
+
+proptest! {
+    #[test]
+    fn merge_is_commutative(a in history(T), b in history(T)) {
+        let (a, b) = (build(&a), build(&b));
+        prop_assert_eq!(readings(&merged(&a, &b)), readings(&merged(&b, &a)));
+    }
+
+    #[test]
+    fn merge_is_associative(a in history(T), b in history(T), c in history(T)) {
+        let (a, b, c) = (build(&a), build(&b), build(&c));
+        let left = merged(&merged(&a, &b), &c);
+        let right = merged(&a, &merged(&b, &c));
+        prop_assert_eq!(readings(&left), readings(&right));
+    }
+
+    #[test]
+    fn merge_is_idempotent(a in history(T), b in history(T)) {
+        let (a, b) = (build(&a), build(&b));
+        let once = merged(&a, &b);
+        prop_assert_eq!(readings(&merged(&once, &b)), readings(&once));
+        prop_assert_eq!(readings(&merged(&a, &a)), readings(&a));
+    }
+
+    #[test]
+    fn delta_since_a_version_carries_every_later_change(a in history(T), b in history(T)) {
+        // A peer that already holds `a` and gets only the tiles changed after `a`'s version
+        // ends up with the same MC as one that gets every tile.
+        let base = build(&a);
+        let mut grown = base.clone();
+        let v = base.version();
+        grown.merge(&full(&build(&b), 2), T).unwrap();
+        let mut d = MapDelta::default();
+        grown.delta_since(0, v, T, &mut d);
+        let mut partial = base.clone();
+        partial.merge(&d, T).unwrap();
+        let mut whole = base.clone();
+        whole.merge(&full(&grown, 0), T).unwrap();
+        prop_assert_eq!(partial.cells().raw(), whole.cells().raw());
+    }
+
+    #[test]
+    fn decay_equals_the_float_recursion(period in 1u32..40, age in 0u32..60) {
+        // Eqs. 15/19: the value starts at 1 and loses 1/period each step, floored at 0.
+        let mut v = 1.0f64;
+        for _ in 0..age {
+            v = (v - 1.0 / f64::from(period)).max(0.0);
+        }
+        let exact = f64::from(decayed(100 + age, 100, period));
+        prop_assert!((exact - v).abs() < 1e-6, "exact {} recursion {}", exact, v);
+    }
+
+    #[test]
+    fn crop_equals_a_dense_reference(a in history(T), x in -3..GRID.length + 3, y in -3..GRID.width + 3, own in 0u16..UAVS as u16) {
+        let k = build(&a);
+        let p = ObsParams { crop: 21, uav_decay: 5, target_decay: 8 };
+        let centre = Cell::new(x.clamp(0, GRID.length - 1), y.clamp(0, GRID.width - 1));
+        let mut fast = vec![f32::NAN; 4 * 21 * 21];
+        k.write_observation(own, centre, T, p, &mut fast);
+        for kk in 0..21 {
+            for l in 0..21 {
+                let c = Cell::new(centre.x + kk - 10, centre.y + l - 10);
+                let inside = GRID.contains(c);
+                let expect = if inside {
+                    [
+                        f32::from(c == centre),
+                        k.cells().last_seen(c).map_or(0.0, |s| s as f32 / T as f32),
+                        k.uav_value(own, c, T, 5),
+                        k.target_value(c, T, 8),
+                    ]
+                } else {
+                    [1.0, 1.0, 0.0, 0.0]
+                };
+                for (ch, e) in expect.iter().enumerate() {
+                    let got = fast[ch * 441 + (kk * 21 + l) as usize];
+                    prop_assert!((got - e).abs() < 1e-6, "ch {} at {:?}: {} vs {}", ch, c, got, e);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_uav_never_sees_its_own_trail() {
+    let mut k = Knowledge::new(GRID, UAVS, TARGETS, WINDOW);
+    k.record_uav(2, Cell::new(3, 3), 4);
+    assert_eq!(k.uav_value(2, Cell::new(3, 3), 4, 5), 0.0);
+    assert_eq!(k.uav_value(1, Cell::new(3, 3), 4, 5), 1.0);
+    assert!((k.uav_value(1, Cell::new(3, 3), 6, 5) - 0.6).abs() < 1e-6);
+}
+
+#[test]
+fn hostile_deltas_are_refused_whole() {
+    let mut k = Knowledge::new(GRID, UAVS, TARGETS, WINDOW);
+    let before = k.clone();
+    let mut d = MapDelta {
+        step: 5,
+        tile_ids: vec![0],
+        tile_versions: vec![1],
+        stamps: vec![3; 10],
+        ..MapDelta::default()
+    };
+    assert!(k.merge(&d, 5).is_err(), "short tile");
+    d.stamps = vec![3; 64];
+    d.tile_ids = vec![999];
+    assert!(k.merge(&d, 5).is_err(), "tile id");
+    d.tile_ids = vec![0];
+    d.stamps[7] = 99;
+    assert!(k.merge(&d, 5).is_err(), "stamp from the future");
+    d.stamps[7] = 1;
+    d.target_sightings.push(argus_core::Sighting {
+        id: 77,
+        step: 1,
+        cell: Cell::new(0, 0),
+    });
+    assert!(k.merge(&d, 5).is_err(), "unknown target");
+    assert_eq!(k, before, "nothing applied");
+    d.target_sightings.clear();
+    k.merge(&d, 5).unwrap();
+    assert_eq!(k.cells().last_seen(Cell::new(0, 0)), Some(2));
+}

@@ -1,0 +1,224 @@
+//! The simulator: hand-computed tiny missions, determinism, independence from the order in
+//! which UAVs are stepped, and equality of the relayed delta merge with the full-map merge.
+
+use argus_core::{
+    Action, Agent, AgentView, Footprint, MapDelta, Mission, MissionConfig, Policy, Rng, Sensing,
+    World,
+};
+use rand::seq::IndexedRandom;
+use rand::SeedableRng;
+use std::sync::Arc;
+
+/// A uniform valid move from the UAV's own stream (the core has no baselines).
+struct Wander;
+
+impl Policy for Wander {
+    fn act(&mut self, view: &AgentView<'_>, rng: &mut Rng) -> Action {
+        let valid: Vec<Action> = view.valid_actions().collect();
+        *valid.choose(rng).unwrap()
+    }
+}
+
+fn wander(_: &MissionConfig, _: u16) -> Box<dyn Policy> {
+    Box::new(Wander)
+}
+
+fn small(seed: u64) -> MissionConfig {
+    MissionConfig {
+        grid_length: 20,
+        grid_width: 16,
+        uavs: 4,
+        targets: 6,
+        steps: 60,
+        sensing_range: 3.0,
+        comm_range: 7.0,
+        seed,
+        ..MissionConfig::default()
+    }
+}
+
+#[test]
+fn one_uav_on_one_cell_by_hand() {
+    let cfg = MissionConfig {
+        grid_length: 1,
+        grid_width: 1,
+        uavs: 1,
+        targets: 1,
+        steps: 2,
+        sensing_range: 1.0,
+        ..MissionConfig::default()
+    };
+    let mut m = Mission::new(cfg).unwrap();
+    // Step 1: a move off the grid is rejected. The target sits on the UAV's cell.
+    m.step(&[Action::from_index(7).unwrap()]);
+    let r = m.rewards()[0];
+    assert!((r.local_tracking - 0.05).abs() < 1e-12); // d_s / 20, d = 0 counts as 1
+    assert_eq!(r.global_tracking, 1.0); // eta_1 - eta_0
+    assert_eq!(r.history_tracking, 1.0);
+    assert_eq!(r.local_exploration, 1.0); // 1 cell * (1 - 0) / (1 * 1)
+    assert_eq!(r.global_exploration, 1.0);
+    assert_eq!(r.proximity, 0.0);
+    assert_eq!(r.boundary, -5.0);
+    let w = m.config().reward;
+    assert!((r.total(&w) - (0.03 + 0.2 + 0.2 + 0.7 + 0.3 - 5.0)).abs() < 1e-12);
+    // Step 2: staying; nothing new to explore, eta stays 1.
+    m.step(&[Action::STAY]);
+    let r = m.rewards()[0];
+    assert_eq!(
+        (
+            r.global_tracking,
+            r.local_exploration,
+            r.global_exploration,
+            r.boundary
+        ),
+        (0.0, 0.0, 0.0, 0.0)
+    );
+    assert!((r.total(&w) - 0.23).abs() < 1e-12);
+    assert!(m.is_done());
+    let e = m.metrics();
+    assert_eq!((e.eta, e.sigma, e.beta), (1.0, 0.0, 1.0));
+}
+
+#[test]
+fn two_uavs_on_a_two_by_two_grid_by_hand() {
+    let cfg = MissionConfig {
+        grid_length: 2,
+        grid_width: 2,
+        uavs: 2,
+        targets: 0,
+        steps: 3,
+        sensing_range: 2.0,
+        comm_range: 0.0,
+        ..MissionConfig::default()
+    };
+    let mut m = Mission::new(cfg).unwrap();
+    m.step(&[Action::STAY, Action::STAY]);
+    for r in m.rewards() {
+        // Distance 1 or sqrt 2, both in [0.5 d_s, 0.8 d_s).
+        assert_eq!(r.proximity, -0.5);
+        // Each UAV sees the whole grid: 4 * (1 - 0) / (2 * 2) = 1.
+        assert_eq!(r.local_exploration, 1.0);
+        assert_eq!(r.local_tracking, 0.0);
+    }
+    // No targets: eta and sigma are 0, every cell stamped at every step.
+    m.step(&[Action::STAY, Action::STAY]);
+    m.step(&[Action::STAY, Action::STAY]);
+    let e = m.metrics();
+    assert_eq!((e.eta, e.sigma), (0.0, 0.0));
+    assert!((e.beta - 1.0).abs() < 1e-12); // each cell last seen at T
+}
+
+#[test]
+fn the_same_seed_gives_the_same_episode() {
+    let a = Mission::run(small(5), &wander).unwrap();
+    let b = Mission::run(small(5), &wander).unwrap();
+    assert_eq!(a, b);
+    let c = Mission::run(small(6), &wander).unwrap();
+    assert_ne!(a.tracks, c.tracks);
+    assert_ne!(a.metrics, c.metrics);
+}
+
+fn run_in_order(
+    cfg: MissionConfig,
+    order: Vec<usize>,
+) -> (Vec<Vec<argus_core::Cell>>, Vec<f64>, Mission) {
+    let mut m = Mission::new(cfg).unwrap();
+    m.set_order(order);
+    let n = m.agents().len();
+    let mut policies: Vec<Box<dyn Policy>> = (0..n).map(|_| Box::new(Wander) as _).collect();
+    let mut actions = vec![Action::STAY; n];
+    let mut tracks = vec![];
+    let mut rewards = vec![];
+    while !m.is_done() {
+        m.act(&mut policies, &mut actions);
+        m.step(&actions);
+        tracks.push(m.world().uav_cells().to_vec());
+        rewards.extend(m.rewards().iter().map(|r| r.total(&m.config().reward)));
+    }
+    (tracks, rewards, m)
+}
+
+#[test]
+fn stepping_uavs_in_another_order_changes_nothing() {
+    let (t0, r0, m0) = run_in_order(small(9), vec![0, 1, 2, 3]);
+    for order in [vec![3, 2, 1, 0], vec![2, 0, 3, 1]] {
+        let (t, r, m) = run_in_order(small(9), order.clone());
+        assert_eq!(t, t0, "tracks differ for {order:?}");
+        assert_eq!(r, r0, "rewards differ for {order:?}");
+        assert_eq!(m.metrics(), m0.metrics());
+        for (a, b) in m.agents().iter().zip(m0.agents()) {
+            assert_eq!(a.knowledge(), b.knowledge(), "maps differ for {order:?}");
+        }
+    }
+}
+
+#[test]
+fn relayed_deltas_equal_the_full_map_merge() {
+    // Reference: every step each UAV takes the element-wise max with the full pre-merge maps
+    // of its neighbours (spec §2 step 5), with no relay and no versions.
+    let cfg = small(11);
+    let mut mission = Mission::new(cfg.clone()).unwrap();
+    let cfg = Arc::new(cfg);
+    let fp = Arc::new(Footprint::of(&cfg));
+    let mut world = World::new(cfg.clone(), fp.clone());
+    let mut agents: Vec<Agent> = (0..4)
+        .map(|i| Agent::new(cfg.clone(), fp.clone(), i))
+        .collect();
+    let mut sensing = Sensing::default();
+    let mut delta = MapDelta::default();
+    let mut full_merge = |world: &World, agents: &mut Vec<Agent>| {
+        for (i, a) in agents.iter_mut().enumerate() {
+            world.sensing(i, &mut sensing);
+            a.sense(&sensing);
+        }
+        let snapshot = agents.clone();
+        for (r, a) in agents.iter_mut().enumerate() {
+            for (s, peer) in snapshot.iter().enumerate() {
+                if world.in_range(r, s) {
+                    peer.knowledge()
+                        .delta_since(s as u16, 0, world.step(), &mut delta);
+                    a.merge(&delta).unwrap();
+                }
+            }
+        }
+    };
+    full_merge(&world, &mut agents);
+    let mut rng = Rng::seed_from_u64(1);
+    let mut links = 0;
+    while !mission.is_done() {
+        let actions: Vec<Action> = (0..4)
+            .map(|_| *Action::all().collect::<Vec<_>>().choose(&mut rng).unwrap())
+            .collect();
+        mission.step(&actions);
+        world.advance(&actions);
+        full_merge(&world, &mut agents);
+        links += (0..4)
+            .flat_map(|r| (0..4).map(move |s| (r, s)))
+            .filter(|&(r, s)| world.in_range(r, s))
+            .count();
+        for (a, b) in mission.agents().iter().zip(&agents) {
+            assert_eq!(
+                a.knowledge().cells(),
+                b.knowledge().cells(),
+                "MC at step {}",
+                world.step()
+            );
+            assert_eq!(a.knowledge().uavs(), b.knowledge().uavs());
+            assert_eq!(a.knowledge().targets(), b.knowledge().targets());
+        }
+    }
+    assert!(
+        links > 20,
+        "the scenario must exercise communication ({links} links)"
+    );
+}
+
+#[test]
+fn the_simulator_refuses_an_invalid_config() {
+    let err = Mission::new(MissionConfig {
+        crop: 4,
+        ..MissionConfig::default()
+    })
+    .unwrap_err();
+    assert_eq!(err.field, "crop");
+}
