@@ -526,22 +526,26 @@ impl Knowledge {
             .fold(0.0, f32::max)
     }
 
-    /// `min(sum over cells of the MT value, 1)` at step `t` (h_r1, eq. 31).
+    /// `min(sum over cells of the MT value, 1)` at step `t` (h_r1, eq. 31). Allocation-free:
+    /// a cell counts once, through its newest sighting.
     pub fn target_value_sum_clipped(&self, t: u32, decay: u32) -> f64 {
-        let mut best: Vec<(Cell, u32)> = Vec::new();
-        for s in self.targets.live(t) {
-            if decayed(t, s.step, decay) > 0.0 {
-                match best.iter_mut().find(|(c, _)| *c == s.cell) {
-                    Some(e) => e.1 = e.1.max(s.step),
-                    None => best.push((s.cell, s.step)),
+        let mut sum = 0.0;
+        for (i, s) in self.targets.live(t).enumerate() {
+            let v = decayed(t, s.step, decay);
+            if v == 0.0 {
+                continue;
+            }
+            let shadowed = self.targets.live(t).enumerate().any(|(j, o)| {
+                o.cell == s.cell && (o.step > s.step || (o.step == s.step && j < i))
+            });
+            if !shadowed {
+                sum += f64::from(v);
+                if sum >= 1.0 {
+                    return 1.0;
                 }
             }
         }
-        let sum: f64 = best
-            .iter()
-            .map(|&(_, step)| f64::from(decayed(t, step, decay)))
-            .sum();
-        sum.min(1.0)
+        sum
     }
 
     /// Writes the 4-channel crop centred on `centre` (spec §4) into `out`

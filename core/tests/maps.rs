@@ -192,3 +192,16 @@ fn hostile_deltas_are_refused_whole() {
     k.merge(&d, 5).unwrap();
     assert_eq!(k.cells().last_seen(Cell::new(0, 0)), Some(2));
 }
+
+#[test]
+fn history_term_counts_each_cell_once_by_its_newest_sighting() {
+    let mut k = Knowledge::new(GRID, UAVS, TARGETS, WINDOW);
+    // Two targets seen on one cell at steps 2 and 4, one elsewhere at step 0; t = 6, t_T = 8.
+    k.record_target(0, Cell::new(1, 1), 2);
+    k.record_target(1, Cell::new(1, 1), 4);
+    k.record_target(2, Cell::new(5, 5), 0);
+    let expect = (8.0 - 2.0) / 8.0 + (8.0 - 6.0) / 8.0;
+    assert!((k.target_value_sum_clipped(6, 8) - expect).abs() < 1e-6);
+    k.record_target(3, Cell::new(2, 2), 6);
+    assert_eq!(k.target_value_sum_clipped(6, 8), 1.0);
+}
