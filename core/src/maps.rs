@@ -535,9 +535,10 @@ impl Knowledge {
             if v == 0.0 {
                 continue;
             }
-            let shadowed = self.targets.live(t).enumerate().any(|(j, o)| {
-                o.cell == s.cell && (o.step > s.step || (o.step == s.step && j < i))
-            });
+            let shadowed =
+                self.targets.live(t).enumerate().any(|(j, o)| {
+                    o.cell == s.cell && (o.step > s.step || (o.step == s.step && j < i))
+                });
             if !shadowed {
                 sum += f64::from(v);
                 if sum >= 1.0 {

@@ -155,9 +155,9 @@ mod tests {
             for _ in 0..2000 {
                 let before: Vec<_> = (0..t.len()).map(|k| (t.x[k], t.y[k])).collect();
                 t.step(&mut rng);
-                for k in 0..t.len() {
+                for (k, &(bx, by)) in before.iter().enumerate() {
                     assert!(g.contains(t.cell(k)), "{motion:?} target {k} left the grid");
-                    let moved = (t.x[k] - before[k].0).hypot(t.y[k] - before[k].1);
+                    let moved = (t.x[k] - bx).hypot(t.y[k] - by);
                     assert!(
                         moved <= t.speed[k] + 1e-9,
                         "{motion:?} target {k} moved {moved}"

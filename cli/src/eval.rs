@@ -1,0 +1,60 @@
+//! `argus eval`: one policy over seeded episodes (spec §7).
+
+use crate::scenario::ScenarioArgs;
+use anyhow::Result;
+use argus_core::{evaluate, Estimate, MetricsSummary};
+use argus_policies::PolicySpec;
+use clap::Args;
+
+/// Options of `argus eval`.
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// Policy: random, random-waypoint, a-cmommt, p-cmommt, pamts.
+    #[arg(long, value_name = "NAME")]
+    pub policy: PolicySpec,
+    /// Number of episodes (episode i uses seed + i).
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
+    pub episodes: u32,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+}
+
+/// Runs the evaluation and prints the result.
+pub fn run(args: &EvalArgs) -> Result<()> {
+    let config = args.scenario.load()?;
+    let episodes = args.episodes as usize;
+    let summary = MetricsSummary::of(&evaluate(&config, &args.policy, episodes)?);
+    if args.json {
+        let out = serde_json::json!({
+            "policy": args.policy.name(),
+            "episodes": episodes,
+            "seed": config.seed,
+            "config": config,
+            "eta": summary.eta,
+            "sigma": summary.sigma,
+            "beta": summary.beta,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "policy {}, {} episodes (seeds {}..={})",
+            args.policy,
+            episodes,
+            config.seed,
+            config.seed.wrapping_add(episodes as u64 - 1)
+        );
+        println!("{:<8} {:>10} {:>10}", "metric", "mean", "se");
+        let rows: [(&str, Estimate); 3] = [
+            ("eta", summary.eta),
+            ("sigma", summary.sigma),
+            ("beta", summary.beta),
+        ];
+        for (name, e) in rows {
+            println!("{name:<8} {:>10.4} {:>10.4}", e.mean, e.se);
+        }
+    }
+    Ok(())
+}

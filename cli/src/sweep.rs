@@ -1,0 +1,181 @@
+//! `argus sweep`: the paper's Figs. 7-10 (spec §9) as a CSV and one plot per metric.
+
+use crate::plot::{self, Point, Series};
+use crate::scenario::ScenarioArgs;
+use anyhow::{anyhow, bail, Context, Result};
+use argus_core::sweep::{figure, Figure};
+use argus_core::{evaluate, MetricsSummary};
+use argus_policies::PolicySpec;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// Options of `argus sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Paper figure: 7 (uavs), 8 (steps), 9 (grid side), 10 (comm_range).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(7..=10))]
+    pub figure: u32,
+    /// Comma-separated policies [default: a-cmommt,p-cmommt,pamts,random].
+    #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
+    pub policies: Vec<PolicySpec>,
+    /// Episodes per (policy, value) point.
+    #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
+    pub episodes: u32,
+    /// Output directory [default: out/fig{N}].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Base scenario; the swept parameter is overwritten at each point.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+}
+
+/// One CSV row: a (policy, value) point.
+#[derive(Serialize, Debug, Clone)]
+struct Row {
+    figure: u32,
+    parameter: &'static str,
+    value: u32,
+    policy: String,
+    episodes: usize,
+    eta: f64,
+    eta_se: f64,
+    sigma: f64,
+    sigma_se: f64,
+    beta: f64,
+    beta_se: f64,
+}
+
+/// Runs the sweep and writes `fig{N}.csv` and `fig{N}_{eta,sigma,beta}.png` under the out dir.
+pub fn run(args: &SweepArgs) -> Result<()> {
+    let fig = figure(args.figure).ok_or_else(|| anyhow!("no sweep for figure {}", args.figure))?;
+    let swept = |key: &str| {
+        key == fig.parameter
+            || (fig.parameter == "grid_side" && matches!(key, "grid_length" | "grid_width"))
+    };
+    if let Some(s) = args
+        .scenario
+        .set
+        .iter()
+        .find(|s| swept(s.split('=').next().unwrap_or("").trim()))
+    {
+        bail!(
+            "`--set {s}` conflicts with figure {}, which sweeps `{}`",
+            fig.number,
+            fig.parameter
+        );
+    }
+    let base = args.scenario.load()?;
+    let policies: Vec<PolicySpec> = if args.policies.is_empty() {
+        PolicySpec::BASELINES.to_vec()
+    } else {
+        args.policies.clone()
+    };
+    // Fail before spending time on episodes.
+    plot::ensure_font()?;
+    for &v in fig.values {
+        fig.configure(&base, v)
+            .validate()
+            .with_context(|| format!("figure {} at {} = {v}", fig.number, fig.parameter))?;
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/fig{}", fig.number)));
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create output directory {}", out.display()))?;
+
+    let episodes = args.episodes as usize;
+    let bar = ProgressBar::new((policies.len() * fig.values.len()) as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} points, {elapsed} elapsed, ETA {eta}  {msg}",
+        )
+        .expect("valid template"),
+    );
+    let mut rows = Vec::new();
+    for policy in &policies {
+        for &value in fig.values {
+            bar.set_message(format!("{policy} {}={value}", fig.parameter));
+            let config = fig.configure(&base, value);
+            let s = MetricsSummary::of(&evaluate(&config, policy, episodes)?);
+            rows.push(Row {
+                figure: fig.number,
+                parameter: fig.parameter,
+                value,
+                policy: policy.name().to_owned(),
+                episodes,
+                eta: s.eta.mean,
+                eta_se: s.eta.se,
+                sigma: s.sigma.mean,
+                sigma_se: s.sigma.se,
+                beta: s.beta.mean,
+                beta_se: s.beta.se,
+            });
+            bar.inc(1);
+        }
+    }
+    bar.finish_and_clear();
+
+    let csv_path = out.join(format!("fig{}.csv", fig.number));
+    write_csv(&csv_path, &rows)?;
+    println!("wrote {}", csv_path.display());
+    for path in write_plots(fig, &policies, &rows, &out)? {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+    for row in rows {
+        w.serialize(row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// One PNG per metric; returns the paths written.
+fn write_plots(
+    fig: &Figure,
+    policies: &[PolicySpec],
+    rows: &[Row],
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
+    type Pick = fn(&Row) -> (f64, f64);
+    let metrics: [(&str, &str, Pick); 3] = [
+        ("eta", "eta (mean observation rate)", |r| (r.eta, r.eta_se)),
+        ("sigma", "sigma (std. dev. of observation rate)", |r| {
+            (r.sigma, r.sigma_se)
+        }),
+        ("beta", "beta (coverage)", |r| (r.beta, r.beta_se)),
+    ];
+    let mut written = Vec::new();
+    for (name, y_label, pick) in metrics {
+        let series: Vec<Series> = policies
+            .iter()
+            .map(|p| Series {
+                name: p.name().to_owned(),
+                points: rows
+                    .iter()
+                    .filter(|r| r.policy == p.name())
+                    .map(|r| {
+                        let (mean, se) = pick(r);
+                        Point {
+                            x: f64::from(r.value),
+                            mean,
+                            se,
+                        }
+                    })
+                    .collect(),
+            })
+            .collect();
+        let path = out.join(format!("fig{}_{name}.png", fig.number));
+        let title = format!("Fig. {}: {name} vs {}", fig.number, fig.parameter);
+        plot::line_chart(&path, &title, fig.label, y_label, &series)?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -1,0 +1,220 @@
+//! End-to-end tests of the `argus` binary (debug build; few, short episodes).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn argus(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args(args)
+        .output()
+        .expect("run argus")
+}
+
+/// Splits a command line at whitespace.
+fn words(s: &str) -> Vec<&str> {
+    s.split_whitespace().collect()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs `argus eval` with `sets` and expects a failure whose message names `field`.
+fn rejects(sets: &[&str], field: &str) {
+    let mut args = vec!["eval", "--policy", "random", "--episodes", "1"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = argus(&args);
+    assert!(!o.status.success(), "{sets:?} accepted");
+    let err = stderr(&o);
+    assert!(
+        err.contains(field),
+        "{sets:?}: stderr does not name `{field}`: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn eval_json_reports_metrics() {
+    let o = argus(&words(
+        "eval --policy random --episodes 4 --seed 7 --json --set grid_length=20 \
+         --set grid_width=20 --set steps=30 --set reward.local_tracking=0.5",
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    assert_eq!(v["policy"], "random");
+    assert_eq!(v["episodes"], 4);
+    assert_eq!(v["seed"], 7);
+    assert_eq!(v["config"]["grid_length"], 20);
+    assert_eq!(v["config"]["reward"]["local_tracking"], 0.5);
+    for m in ["eta", "sigma", "beta"] {
+        let mean = v[m]["mean"].as_f64().unwrap();
+        let se = v[m]["se"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&mean), "{m} = {mean}");
+        assert!(se >= 0.0, "{m} se = {se}");
+    }
+}
+
+#[test]
+fn eval_table_and_default_scenario() {
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/default.toml");
+    let o = argus(&[
+        "eval",
+        "--policy",
+        "pamts",
+        "--episodes",
+        "2",
+        "--scenario",
+        scenario,
+        "--set",
+        "steps=10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for m in ["eta", "sigma", "beta"] {
+        assert!(out.lines().any(|l| l.starts_with(m)), "{out}");
+    }
+}
+
+#[test]
+fn bad_values_name_their_field() {
+    rejects(&["grid_length=0"], "grid_length");
+    rejects(&["crop=20"], "crop");
+    rejects(&["target_speed_max=1.0"], "target_speed_max");
+    rejects(&["foo=1"], "unknown field `foo`");
+    rejects(&["reward.bogus=1"], "unknown field `bogus`");
+    rejects(&["steps=-3"], "steps");
+    rejects(&["fov=hexagon"], "fov");
+    rejects(
+        &["grid_length=2", "grid_width=2", "sensing_range=1", "uavs=5"],
+        "uavs",
+    );
+}
+
+#[test]
+fn bad_scenario_file_is_reported() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bad_scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, "uavs = 3\nsensing_rnage = 4\n").unwrap();
+    let o = argus(&[
+        "eval",
+        "--policy",
+        "random",
+        "--scenario",
+        path.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("sensing_rnage") && err.contains("bad.toml"),
+        "{err}"
+    );
+    let o = argus(&words(
+        "eval --policy random --scenario /nonexistent/x.toml",
+    ));
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent/x.toml"));
+}
+
+#[test]
+fn unknown_policy_is_rejected() {
+    let o = argus(&["eval", "--policy", "teleport", "--episodes", "1"]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("unknown policy `teleport`"), "{err}");
+    let o = argus(&["sweep", "--figure", "10", "--policies", "random,teleport"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown policy `teleport`"));
+    let o = argus(&["sweep", "--figure", "6"]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn sweep_writes_csv_and_plots() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sweep_fig10");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut args =
+        words("sweep --figure 10 --episodes 2 --policies random,a-cmommt --set steps=20");
+    args.extend(["--out", out.to_str().unwrap()]);
+    let o = argus(&args);
+    let err = stderr(&o);
+    assert!(
+        o.status.success(),
+        "sweep failed (plots need DejaVuSans.ttf from `fonts-dejavu-core`, or ARGUS_FONT): {err}"
+    );
+    let csv = std::fs::read_to_string(out.join("fig10.csv")).expect("fig10.csv");
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "figure,parameter,value,policy,episodes,eta,eta_se,sigma,sigma_se,beta,beta_se"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 10, "{csv}");
+    let mut seen = Vec::new();
+    for r in &rows {
+        assert_eq!(r.len(), 11);
+        assert_eq!((r[0], r[1], r[4]), ("10", "comm_range", "2"));
+        for x in &r[5..] {
+            let x: f64 = x.parse().unwrap();
+            assert!((0.0..=1.0).contains(&x), "{csv}");
+        }
+        seen.push((r[3], r[2]));
+    }
+    for p in ["random", "a-cmommt"] {
+        for v in ["0", "5", "10", "15", "20"] {
+            assert!(seen.contains(&(p, v)), "missing {p} at {v}: {csv}");
+        }
+    }
+    for m in ["eta", "sigma", "beta"] {
+        let png = std::fs::read(out.join(format!("fig10_{m}.png"))).expect("png written");
+        assert!(png.starts_with(b"\x89PNG"), "fig10_{m}.png is not a PNG");
+    }
+}
+
+#[test]
+fn missing_font_is_a_clear_error() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sweep_nofont");
+    let o = Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args([
+            "sweep",
+            "--figure",
+            "7",
+            "--episodes",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("ARGUS_FONT", "/nonexistent/font.ttf")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("fonts-dejavu-core") && err.contains("ARGUS_FONT"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sweep_refuses_to_override_the_swept_parameter() {
+    let out = Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args([
+            "sweep",
+            "--figure",
+            "9",
+            "--episodes",
+            "1",
+            "--set",
+            "grid_width=30",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("grid_width") && err.contains("figure 9"),
+        "{err}"
+    );
+}
