@@ -1,0 +1,608 @@
+//! The paper's network (spec §5) on the CPU: forward, backward and Adam, over `matrixmultiply`'s
+//! SGEMM kernels.
+//!
+//! `Conv2d(4->4, 2x2, stride 1) + ReLU -> flatten 1600 -> Linear 200 + ReLU -> Linear 200 +
+//! ReLU -> Linear out`. The policy uses `out = 9` (softmax applied by the caller, or inside the
+//! exported ONNX graph), the value net `out = 1`. Weights use PyTorch's layouts (conv
+//! `[out, in, kh, kw]`, linear `[out, in]`), so the ONNX export is a direct copy.
+
+use rand::Rng;
+
+/// Input channels.
+pub const IN_CHANNELS: usize = 4;
+/// Input side (C_input).
+pub const IN_SIDE: usize = 21;
+/// Floats per input sample.
+pub const IN_LEN: usize = IN_CHANNELS * IN_SIDE * IN_SIDE;
+/// Conv output channels.
+pub const CONV_CHANNELS: usize = 4;
+/// Conv kernel side.
+pub const KERNEL: usize = 2;
+/// Conv output side.
+pub const CONV_SIDE: usize = IN_SIDE - KERNEL + 1;
+/// Flattened conv output.
+pub const FLAT: usize = CONV_CHANNELS * CONV_SIDE * CONV_SIDE;
+/// Hidden width.
+pub const HIDDEN: usize = 200;
+/// Actions (policy outputs).
+pub const ACTIONS: usize = 9;
+
+/// The weights of one network, or a gradient / Adam moment of the same shape.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Net {
+    /// Output width (9 for the policy, 1 for the value net).
+    pub out: usize,
+    /// `[CONV_CHANNELS, IN_CHANNELS, KERNEL, KERNEL]`.
+    pub conv_w: Vec<f32>,
+    /// `[CONV_CHANNELS]`.
+    pub conv_b: Vec<f32>,
+    /// `[HIDDEN, FLAT]`.
+    pub fc1_w: Vec<f32>,
+    /// `[HIDDEN]`.
+    pub fc1_b: Vec<f32>,
+    /// `[HIDDEN, HIDDEN]`.
+    pub fc2_w: Vec<f32>,
+    /// `[HIDDEN]`.
+    pub fc2_b: Vec<f32>,
+    /// `[out, HIDDEN]`.
+    pub fc3_w: Vec<f32>,
+    /// `[out]`.
+    pub fc3_b: Vec<f32>,
+}
+
+/// Names and shapes of the tensors of a net with `out` outputs, in [`Net::tensors`] order.
+pub fn tensor_shapes(out: usize) -> [(&'static str, Vec<usize>); 8] {
+    [
+        (
+            "conv.weight",
+            vec![CONV_CHANNELS, IN_CHANNELS, KERNEL, KERNEL],
+        ),
+        ("conv.bias", vec![CONV_CHANNELS]),
+        ("fc1.weight", vec![HIDDEN, FLAT]),
+        ("fc1.bias", vec![HIDDEN]),
+        ("fc2.weight", vec![HIDDEN, HIDDEN]),
+        ("fc2.bias", vec![HIDDEN]),
+        ("fc3.weight", vec![out, HIDDEN]),
+        ("fc3.bias", vec![out]),
+    ]
+}
+
+impl Net {
+    /// All zeros (a gradient accumulator or an Adam moment).
+    pub fn zeros(out: usize) -> Self {
+        let z = |n: usize| vec![0.0; n];
+        Self {
+            out,
+            conv_w: z(CONV_CHANNELS * IN_CHANNELS * KERNEL * KERNEL),
+            conv_b: z(CONV_CHANNELS),
+            fc1_w: z(HIDDEN * FLAT),
+            fc1_b: z(HIDDEN),
+            fc2_w: z(HIDDEN * HIDDEN),
+            fc2_b: z(HIDDEN),
+            fc3_w: z(out * HIDDEN),
+            fc3_b: z(out),
+        }
+    }
+
+    /// PyTorch's default initialisation: weights and biases uniform in
+    /// `+-1/sqrt(fan_in)`.
+    pub fn init(out: usize, rng: &mut impl Rng) -> Self {
+        let mut n = Self::zeros(out);
+        let fans = [
+            IN_CHANNELS * KERNEL * KERNEL,
+            IN_CHANNELS * KERNEL * KERNEL,
+            FLAT,
+            FLAT,
+            HIDDEN,
+            HIDDEN,
+            HIDDEN,
+            HIDDEN,
+        ];
+        for (t, fan) in n.tensors_mut().into_iter().zip(fans) {
+            let bound = 1.0 / (fan as f32).sqrt();
+            for v in t.iter_mut() {
+                *v = rng.random_range(-bound..bound);
+            }
+        }
+        n
+    }
+
+    /// The tensors in [`tensor_shapes`] order.
+    pub fn tensors(&self) -> [&[f32]; 8] {
+        [
+            &self.conv_w,
+            &self.conv_b,
+            &self.fc1_w,
+            &self.fc1_b,
+            &self.fc2_w,
+            &self.fc2_b,
+            &self.fc3_w,
+            &self.fc3_b,
+        ]
+    }
+
+    /// The tensors, mutably, in [`tensor_shapes`] order.
+    pub fn tensors_mut(&mut self) -> [&mut Vec<f32>; 8] {
+        [
+            &mut self.conv_w,
+            &mut self.conv_b,
+            &mut self.fc1_w,
+            &mut self.fc1_b,
+            &mut self.fc2_w,
+            &mut self.fc2_b,
+            &mut self.fc3_w,
+            &mut self.fc3_b,
+        ]
+    }
+
+    /// Sets every value to zero.
+    pub fn fill_zero(&mut self) {
+        for t in self.tensors_mut() {
+            t.fill(0.0);
+        }
+    }
+
+    /// Number of parameters.
+    pub fn len(&self) -> usize {
+        self.tensors().iter().map(|t| t.len()).sum()
+    }
+
+    /// Whether the net has no parameters (never).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Forward pass of `batch` samples (`obs`: `batch * IN_LEN`); the outputs (pre-softmax
+    /// for the policy) are in `ws.output()`, the activations stay in `ws` for
+    /// [`Self::backward`].
+    pub fn forward(&self, obs: &[f32], batch: usize, ws: &mut Workspace) {
+        assert_eq!(
+            obs.len(),
+            batch * IN_LEN,
+            "obs must hold batch x 4 x 21 x 21"
+        );
+        ws.resize(batch, self.out);
+        conv_relu(&self.conv_w, &self.conv_b, obs, batch, &mut ws.conv);
+        linear(
+            &ws.conv,
+            batch,
+            FLAT,
+            &self.fc1_w,
+            &self.fc1_b,
+            HIDDEN,
+            &mut ws.h1,
+        );
+        relu(&mut ws.h1);
+        linear(
+            &ws.h1,
+            batch,
+            HIDDEN,
+            &self.fc2_w,
+            &self.fc2_b,
+            HIDDEN,
+            &mut ws.h2,
+        );
+        relu(&mut ws.h2);
+        linear(
+            &ws.h2,
+            batch,
+            HIDDEN,
+            &self.fc3_w,
+            &self.fc3_b,
+            self.out,
+            &mut ws.out,
+        );
+    }
+
+    /// Adds to `grad` the gradient of the loss whose derivative with respect to the outputs
+    /// of the last [`Self::forward`] (same `obs`) is `d_out` (`batch * out`).
+    pub fn backward(&self, obs: &[f32], d_out: &[f32], ws: &mut Workspace, grad: &mut Net) {
+        let batch = ws.batch;
+        assert_eq!(d_out.len(), batch * self.out);
+        // fc3
+        linear_backward(
+            d_out,
+            &ws.h2,
+            batch,
+            HIDDEN,
+            self.out,
+            &self.fc3_w,
+            &mut grad.fc3_w,
+            &mut grad.fc3_b,
+            Some(&mut ws.d_h2),
+        );
+        relu_backward(&ws.h2, &mut ws.d_h2);
+        linear_backward(
+            &ws.d_h2,
+            &ws.h1,
+            batch,
+            HIDDEN,
+            HIDDEN,
+            &self.fc2_w,
+            &mut grad.fc2_w,
+            &mut grad.fc2_b,
+            Some(&mut ws.d_h1),
+        );
+        relu_backward(&ws.h1, &mut ws.d_h1);
+        linear_backward(
+            &ws.d_h1,
+            &ws.conv,
+            batch,
+            FLAT,
+            HIDDEN,
+            &self.fc1_w,
+            &mut grad.fc1_w,
+            &mut grad.fc1_b,
+            Some(&mut ws.d_conv),
+        );
+        relu_backward(&ws.conv, &mut ws.d_conv);
+        conv_backward(obs, &ws.d_conv, batch, &mut grad.conv_w, &mut grad.conv_b);
+    }
+}
+
+/// Activations and their gradients for one batch, reused between calls.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    batch: usize,
+    conv: Vec<f32>,
+    h1: Vec<f32>,
+    h2: Vec<f32>,
+    out: Vec<f32>,
+    d_conv: Vec<f32>,
+    d_h1: Vec<f32>,
+    d_h2: Vec<f32>,
+}
+
+impl Workspace {
+    fn resize(&mut self, batch: usize, out: usize) {
+        self.batch = batch;
+        self.conv.resize(batch * FLAT, 0.0);
+        self.h1.resize(batch * HIDDEN, 0.0);
+        self.h2.resize(batch * HIDDEN, 0.0);
+        self.out.resize(batch * out, 0.0);
+        self.d_conv.resize(batch * FLAT, 0.0);
+        self.d_h1.resize(batch * HIDDEN, 0.0);
+        self.d_h2.resize(batch * HIDDEN, 0.0);
+    }
+
+    /// Outputs of the last forward pass, `batch * out`.
+    pub fn output(&self) -> &[f32] {
+        &self.out
+    }
+}
+
+fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
+    for (x, y) in obs
+        .chunks_exact(IN_LEN)
+        .zip(out.chunks_exact_mut(FLAT))
+        .take(batch)
+    {
+        for oc in 0..CONV_CHANNELS {
+            let plane = &mut y[oc * CONV_SIDE * CONV_SIDE..(oc + 1) * CONV_SIDE * CONV_SIDE];
+            plane.fill(b[oc]);
+            for ic in 0..IN_CHANNELS {
+                let xin = &x[ic * IN_SIDE * IN_SIDE..(ic + 1) * IN_SIDE * IN_SIDE];
+                for kh in 0..KERNEL {
+                    for kw in 0..KERNEL {
+                        let wv = w[((oc * IN_CHANNELS + ic) * KERNEL + kh) * KERNEL + kw];
+                        for h in 0..CONV_SIDE {
+                            let src =
+                                &xin[(h + kh) * IN_SIDE + kw..(h + kh) * IN_SIDE + kw + CONV_SIDE];
+                            let dst = &mut plane[h * CONV_SIDE..(h + 1) * CONV_SIDE];
+                            for (d, s) in dst.iter_mut().zip(src) {
+                                *d += wv * s;
+                            }
+                        }
+                    }
+                }
+            }
+            relu(plane);
+        }
+    }
+}
+
+fn conv_backward(obs: &[f32], d_y: &[f32], batch: usize, d_w: &mut [f32], d_b: &mut [f32]) {
+    for (x, dy) in obs
+        .chunks_exact(IN_LEN)
+        .zip(d_y.chunks_exact(FLAT))
+        .take(batch)
+    {
+        for oc in 0..CONV_CHANNELS {
+            let plane = &dy[oc * CONV_SIDE * CONV_SIDE..(oc + 1) * CONV_SIDE * CONV_SIDE];
+            d_b[oc] += plane.iter().sum::<f32>();
+            for ic in 0..IN_CHANNELS {
+                let xin = &x[ic * IN_SIDE * IN_SIDE..(ic + 1) * IN_SIDE * IN_SIDE];
+                for kh in 0..KERNEL {
+                    for kw in 0..KERNEL {
+                        let mut acc = 0.0f32;
+                        for h in 0..CONV_SIDE {
+                            let src =
+                                &xin[(h + kh) * IN_SIDE + kw..(h + kh) * IN_SIDE + kw + CONV_SIDE];
+                            let g = &plane[h * CONV_SIDE..(h + 1) * CONV_SIDE];
+                            acc += g.iter().zip(src).map(|(a, b)| a * b).sum::<f32>();
+                        }
+                        d_w[((oc * IN_CHANNELS + ic) * KERNEL + kh) * KERNEL + kw] += acc;
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn relu(v: &mut [f32]) {
+    for x in v {
+        *x = x.max(0.0);
+    }
+}
+
+/// Zeroes the gradient where the (post-ReLU) activation is zero.
+fn relu_backward(activation: &[f32], grad: &mut [f32]) {
+    for (g, &a) in grad.iter_mut().zip(activation) {
+        if a <= 0.0 {
+            *g = 0.0;
+        }
+    }
+}
+
+/// `y[b, o] = sum_i x[b, i] w[o, i] + bias[o]`.
+fn linear(
+    x: &[f32],
+    batch: usize,
+    n_in: usize,
+    w: &[f32],
+    bias: &[f32],
+    n_out: usize,
+    y: &mut [f32],
+) {
+    for row in y.chunks_exact_mut(n_out) {
+        row.copy_from_slice(bias);
+    }
+    // SAFETY: the slices hold batch x n_in, n_out x n_in and batch x n_out floats, which is
+    // exactly what the strides below address.
+    unsafe {
+        matrixmultiply::sgemm(
+            batch,
+            n_in,
+            n_out,
+            1.0,
+            x.as_ptr(),
+            n_in as isize,
+            1,
+            w.as_ptr(),
+            1,
+            n_in as isize,
+            1.0,
+            y.as_mut_ptr(),
+            n_out as isize,
+            1,
+        );
+    }
+}
+
+/// Accumulates `d_w += d_y^T x`, `d_b += sum_b d_y`, and writes `d_x = d_y w` if asked.
+#[allow(clippy::too_many_arguments)]
+fn linear_backward(
+    d_y: &[f32],
+    x: &[f32],
+    batch: usize,
+    n_in: usize,
+    n_out: usize,
+    w: &[f32],
+    d_w: &mut [f32],
+    d_b: &mut [f32],
+    d_x: Option<&mut Vec<f32>>,
+) {
+    assert!(d_y.len() >= batch * n_out && x.len() >= batch * n_in);
+    assert!(w.len() == n_out * n_in && d_w.len() == n_out * n_in);
+    for row in d_y.chunks_exact(n_out).take(batch) {
+        for (b, g) in d_b.iter_mut().zip(row) {
+            *b += g;
+        }
+    }
+    // SAFETY: shapes asserted above; d_w is n_out x n_in, d_x is batch x n_in.
+    unsafe {
+        matrixmultiply::sgemm(
+            n_out,
+            batch,
+            n_in,
+            1.0,
+            d_y.as_ptr(),
+            1,
+            n_out as isize,
+            x.as_ptr(),
+            n_in as isize,
+            1,
+            1.0,
+            d_w.as_mut_ptr(),
+            n_in as isize,
+            1,
+        );
+        if let Some(d_x) = d_x {
+            assert!(d_x.len() >= batch * n_in);
+            matrixmultiply::sgemm(
+                batch,
+                n_out,
+                n_in,
+                1.0,
+                d_y.as_ptr(),
+                n_out as isize,
+                1,
+                w.as_ptr(),
+                n_in as isize,
+                1,
+                0.0,
+                d_x.as_mut_ptr(),
+                n_in as isize,
+                1,
+            );
+        }
+    }
+}
+
+/// Row-wise softmax of `logits` (`rows * cols`) into `probs`.
+pub fn softmax(logits: &[f32], cols: usize, probs: &mut [f32]) {
+    for (l, p) in logits.chunks_exact(cols).zip(probs.chunks_exact_mut(cols)) {
+        let max = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let mut sum = 0.0;
+        for (pi, &li) in p.iter_mut().zip(l) {
+            *pi = (li - max).exp();
+            sum += *pi;
+        }
+        for pi in p.iter_mut() {
+            *pi /= sum;
+        }
+    }
+}
+
+/// Adam (Kingma & Ba), with PyTorch's defaults for everything but the learning rate.
+#[derive(Clone, Debug)]
+pub struct Adam {
+    /// Learning rate.
+    pub lr: f32,
+    /// First-moment decay.
+    pub beta1: f32,
+    /// Second-moment decay.
+    pub beta2: f32,
+    /// Denominator term.
+    pub eps: f32,
+    /// Steps taken.
+    pub t: u32,
+    m: Net,
+    v: Net,
+}
+
+impl Adam {
+    /// An optimiser for a net with `out` outputs.
+    pub fn new(out: usize, lr: f32) -> Self {
+        Self {
+            lr,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            t: 0,
+            m: Net::zeros(out),
+            v: Net::zeros(out),
+        }
+    }
+
+    /// The moments (for checkpoints).
+    pub fn moments(&self) -> (&Net, &Net) {
+        (&self.m, &self.v)
+    }
+
+    /// Restores moments and step count from a checkpoint.
+    pub fn restore(&mut self, m: Net, v: Net, t: u32) {
+        self.m = m;
+        self.v = v;
+        self.t = t;
+    }
+
+    /// One update of `net` along `grad`.
+    pub fn step(&mut self, net: &mut Net, grad: &Net) {
+        self.t += 1;
+        let (b1, b2) = (self.beta1, self.beta2);
+        let c1 = 1.0 - b1.powi(self.t as i32);
+        let c2 = 1.0 - b2.powi(self.t as i32);
+        let step = self.lr / c1;
+        let c2_sqrt = c2.sqrt();
+        for (((p, g), m), v) in net
+            .tensors_mut()
+            .into_iter()
+            .zip(grad.tensors())
+            .zip(self.m.tensors_mut())
+            .zip(self.v.tensors_mut())
+        {
+            for i in 0..p.len() {
+                m[i] = b1 * m[i] + (1.0 - b1) * g[i];
+                v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
+                p[i] -= step * m[i] / (v[i].sqrt() / c2_sqrt + self.eps);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn sample_obs(batch: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        (0..batch * IN_LEN)
+            .map(|_| rng.random_range(0.0..1.0))
+            .collect()
+    }
+
+    /// Loss = sum of outputs times fixed random coefficients.
+    fn loss(net: &Net, obs: &[f32], batch: usize, coef: &[f32]) -> f64 {
+        let mut ws = Workspace::default();
+        net.forward(obs, batch, &mut ws);
+        ws.output()
+            .iter()
+            .zip(coef)
+            .map(|(a, b)| f64::from(a * b))
+            .sum()
+    }
+
+    #[test]
+    fn gradients_match_finite_differences() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for out in [ACTIONS, 1] {
+            let net = Net::init(out, &mut rng);
+            let batch = 3;
+            let obs = sample_obs(batch, &mut rng);
+            let coef: Vec<f32> = (0..batch * out)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect();
+            let mut ws = Workspace::default();
+            net.forward(&obs, batch, &mut ws);
+            let mut grad = Net::zeros(out);
+            net.backward(&obs, &coef, &mut ws, &mut grad);
+            // Probe a few parameters of every tensor.
+            for ti in 0..8 {
+                let len = net.tensors()[ti].len();
+                for _ in 0..4 {
+                    let i = rng.random_range(0..len);
+                    let h = 1e-2f32;
+                    let mut plus = net.clone();
+                    plus.tensors_mut()[ti][i] += h;
+                    let mut minus = net.clone();
+                    minus.tensors_mut()[ti][i] -= h;
+                    let numeric = (loss(&plus, &obs, batch, &coef)
+                        - loss(&minus, &obs, batch, &coef))
+                        / (2.0 * f64::from(h));
+                    let analytic = f64::from(grad.tensors()[ti][i]);
+                    assert!(
+                        (numeric - analytic).abs() < 2e-2 * (1.0 + analytic.abs()),
+                        "out {out} tensor {ti} [{i}]: numeric {numeric} analytic {analytic}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn softmax_rows_sum_to_one() {
+        let mut p = [0.0; 6];
+        softmax(&[1.0, 2.0, 3.0, 0.0, 0.0, 1000.0], 3, &mut p);
+        assert!((p[..3].iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        assert!(p[2] > p[1] && p[1] > p[0]);
+        assert!((p[5] - 1.0).abs() < 1e-6, "stable for large logits");
+    }
+
+    #[test]
+    fn adam_descends_a_quadratic() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut net = Net::init(1, &mut rng);
+        let mut adam = Adam::new(1, 1e-2);
+        let norm = |n: &Net| n.fc3_b[0].abs();
+        let start = norm(&net) + 1.0;
+        net.fc3_b[0] = start;
+        for _ in 0..300 {
+            let mut g = Net::zeros(1);
+            g.fc3_b[0] = 2.0 * net.fc3_b[0];
+            adam.step(&mut net, &g);
+        }
+        assert!(net.fc3_b[0].abs() < 0.1 * start, "{}", net.fc3_b[0]);
+    }
+}
