@@ -5,7 +5,7 @@
 //! After the criterion groups the bench times both simulators once more with `Instant` and
 //! prints the ratio fast / naive (skipped under `cargo test` and when a filter excludes it).
 
-use argus_core::maps::{Knowledge, MapDelta, ObsParams};
+use argus_core::maps::{Knowledge, MapDelta, ObsParams, TILE_CELLS};
 use argus_core::{Action, Mission, MissionConfig, VecMission};
 use criterion::{BatchSize, BenchmarkId, Criterion, SamplingMode, Throughput};
 use rand::{Rng as _, SeedableRng};
@@ -449,8 +449,24 @@ fn maps(c: &mut Criterion) {
     let receiver: &Knowledge = now.agents()[0].knowledge();
     let mut typical = MapDelta::default();
     sender.delta_since(1, since, t, &mut typical);
-    let mut full = MapDelta::default();
-    sender.delta_since(1, 0, t, &mut full);
+    // Every tile of the 50x50 map (7 x 7 tiles), including those never observed.
+    let layout = sender.layout();
+    let mut full = MapDelta {
+        from: 1,
+        step: t,
+        version: sender.version(),
+        uav_sightings: typical.uav_sightings.clone(),
+        target_sightings: typical.target_sightings.clone(),
+        ..MapDelta::default()
+    };
+    for (id, &v) in sender.tile_versions().iter().enumerate() {
+        full.tile_ids.push(id as u32);
+        full.tile_versions.push(v);
+        let start = full.stamps.len();
+        full.stamps.resize(start + TILE_CELLS, 0);
+        layout.gather(id, sender.cells().raw(), &mut full.stamps[start..]);
+    }
+    assert_eq!(full.tile_ids.len(), layout.count());
     println!(
         "merge deltas: typical {} tiles, {} sightings; full {} tiles",
         typical.tile_ids.len(),

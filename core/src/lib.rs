@@ -22,7 +22,7 @@ pub use config::{ConfigError, FovShape, MissionConfig, RewardWeights, TargetMoti
 pub use geometry::{Action, Cell, Footprint, Grid};
 pub use maps::{Knowledge, MapDelta, Sighting};
 pub use metrics::{EpisodeMetrics, Estimate, MetricsSummary};
-pub use policy::{AgentView, Policy, PolicyFactory};
+pub use policy::{ActionSelection, AgentView, Policy, PolicyFactory};
 pub use rng::Rng;
 pub use sim::{evaluate, Episode, Mission, VecMission};
 pub use world::World;

@@ -76,3 +76,88 @@ where
         self(config, id)
     }
 }
+
+/// How a learned policy turns action probabilities into an action (spec §5, switch `exec`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionSelection {
+    /// Draw from the probabilities with the UAV's own stream.
+    #[default]
+    Sample,
+    /// The most probable action (lowest index on ties).
+    Greedy,
+}
+
+impl ActionSelection {
+    /// The action for `probs` (9 probabilities, in [`Action`] index order). Sampling uses one
+    /// uniform draw; a distribution that does not sum to 1 through float error picks the last
+    /// action with non-zero mass.
+    pub fn choose(self, probs: &[f32], rng: &mut Rng) -> Action {
+        use rand::Rng as _;
+        assert_eq!(probs.len(), Action::COUNT, "one probability per action");
+        let index = match self {
+            ActionSelection::Greedy => {
+                probs
+                    .iter()
+                    .enumerate()
+                    .fold((0, f32::NEG_INFINITY), |best, (i, &p)| {
+                        if p > best.1 {
+                            (i, p)
+                        } else {
+                            best
+                        }
+                    })
+                    .0
+            }
+            ActionSelection::Sample => {
+                let u: f32 = rng.random();
+                let mut acc = 0.0;
+                let mut last = 0;
+                let mut pick = None;
+                for (i, &p) in probs.iter().enumerate() {
+                    if p > 0.0 {
+                        last = i;
+                    }
+                    acc += p;
+                    if pick.is_none() && u < acc {
+                        pick = Some(i);
+                    }
+                }
+                pick.unwrap_or(last)
+            }
+        };
+        Action::from_index(index).expect("index below 9")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn greedy_takes_the_most_probable_action() {
+        let mut rng = Rng::seed_from_u64(0);
+        let mut p = [0.1f32; 9];
+        p[4] = 0.2;
+        assert_eq!(ActionSelection::Greedy.choose(&p, &mut rng).index(), 4);
+    }
+
+    #[test]
+    fn sampling_follows_the_probabilities() {
+        let mut rng = Rng::seed_from_u64(0);
+        let p = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5];
+        let n = 10_000;
+        let eights = (0..n)
+            .filter(|_| ActionSelection::Sample.choose(&p, &mut rng).index() == 8)
+            .count();
+        assert!((eights as f64 / n as f64 - 0.5).abs() < 0.03, "{eights}");
+        let mut zero = 0;
+        for _ in 0..1000 {
+            let a = ActionSelection::Sample.choose(&p, &mut rng).index();
+            assert!(a == 0 || a == 8);
+            zero += usize::from(a == 0);
+        }
+        assert!(zero > 0);
+    }
+}
