@@ -112,6 +112,11 @@ impl Agent {
         self.knowledge.merge(d, self.sensing.step)
     }
 
+    /// [`Self::merge`] for a delta already checked against this mission (the relay's output).
+    pub fn merge_trusted(&mut self, d: &MapDelta) {
+        self.knowledge.merge_trusted(d, self.sensing.step);
+    }
+
     /// Writes o_t (spec §4) into `out` (`4 * crop * crop` floats).
     pub fn observe(&self, out: &mut [f32]) {
         self.knowledge.write_observation(

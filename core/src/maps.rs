@@ -90,17 +90,24 @@ impl StampGrid {
         }
     }
 
-    /// Raises cell `index` to at least `v` (a raw `step + 1`); whether it changed.
+    /// Raises the cells from `start` on to at least `src` (raw `step + 1` values, element-wise);
+    /// whether any changed.
     #[inline]
-    fn raise(&mut self, index: usize, v: u16) -> bool {
-        let s = &mut self.seen[index];
-        if *s < v {
-            self.step_sum += u64::from(v - 1) - u64::from(s.saturating_sub(1));
-            *s = v;
-            true
-        } else {
-            false
+    fn raise_run(&mut self, start: usize, src: &[u16]) -> bool {
+        let dst = &mut self.seen[start..start + src.len()];
+        if src.iter().zip(dst.iter()).all(|(s, d)| s <= d) {
+            return false;
         }
+        let (mut before, mut after) = (0u64, 0u64);
+        let mut changed = false;
+        for (d, &s) in dst.iter_mut().zip(src) {
+            before += u64::from(d.saturating_sub(1));
+            changed |= s > *d;
+            *d = (*d).max(s);
+            after += u64::from(d.saturating_sub(1));
+        }
+        self.step_sum += after - before;
+        changed
     }
 }
 
@@ -172,22 +179,39 @@ pub struct Sighting {
     pub cell: Cell,
 }
 
-/// For each id and each of the last `window` steps, where the object was seen (if it was).
+/// For each of the last `window` steps and each id, where the object was seen (if it was).
+///
+/// Stored step-major: row `step % window` holds one step's sightings as an occupancy bitmask
+/// over ids plus their cells, and the version of its last change, so that reading the live
+/// sightings touches only occupied entries and a delta carries only the rows that changed.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SightingTable {
     ids: usize,
     window: u32,
-    /// `slots[id * window + step % window]`: `(step + 1, cell)`, step + 1 = 0 when empty.
-    slots: Vec<(u32, Cell)>,
+    words: usize,
+    /// Per row: `step + 1` of the step it holds, 0 when empty.
+    row_step: Vec<u32>,
+    /// Per row: version of its last change.
+    row_version: Vec<u32>,
+    /// `rows x words` occupancy bits.
+    occupied: Vec<u64>,
+    /// `rows x ids` cells.
+    cells: Vec<Cell>,
 }
 
 impl SightingTable {
     /// An empty table for `ids` objects remembering `window` steps.
     pub fn new(ids: usize, window: u32) -> Self {
+        let words = ids.div_ceil(64).max(1);
+        let rows = window as usize;
         Self {
             ids,
             window,
-            slots: vec![(0, Cell::default()); ids * window as usize],
+            words,
+            row_step: vec![0; rows],
+            row_version: vec![0; rows],
+            occupied: vec![0; rows * words],
+            cells: vec![Cell::default(); rows * ids],
         }
     }
 
@@ -196,43 +220,88 @@ impl SightingTable {
         self.ids
     }
 
-    /// Records a sighting: the newer one wins a slot (ties by cell, so that the table is a
-    /// lattice even for inconsistent input). The id must be below [`Self::ids`].
+    /// Records a sighting, marking its row with `version` if it changed anything. A row keeps
+    /// the newest step it has seen; for one (id, step) the larger cell wins, so that the table
+    /// is a lattice even for inconsistent input. The id must be below [`Self::ids`].
     #[inline]
-    pub fn record(&mut self, s: Sighting) {
-        let slot =
-            &mut self.slots[s.id as usize * self.window as usize + (s.step % self.window) as usize];
-        if (s.step + 1, s.cell) > *slot {
-            *slot = (s.step + 1, s.cell);
+    pub fn record(&mut self, s: Sighting, version: u32) -> bool {
+        let r = (s.step % self.window) as usize;
+        let step1 = s.step + 1;
+        if self.row_step[r] > step1 {
+            return false;
         }
+        if self.row_step[r] < step1 {
+            self.row_step[r] = step1;
+            self.occupied[r * self.words..(r + 1) * self.words].fill(0);
+        }
+        let id = s.id as usize;
+        let word = &mut self.occupied[r * self.words + id / 64];
+        let bit = 1u64 << (id % 64);
+        let cell = &mut self.cells[r * self.ids + id];
+        if *word & bit == 0 {
+            *word |= bit;
+            *cell = s.cell;
+        } else if s.cell > *cell {
+            *cell = s.cell;
+        } else {
+            return false;
+        }
+        self.row_version[r] = version;
+        true
     }
 
-    /// The sightings still inside the window at step `t` (age `t - step < window`).
-    pub fn live(&self, t: u32) -> impl Iterator<Item = Sighting> + '_ {
-        let w = self.window as usize;
-        self.slots
-            .iter()
-            .enumerate()
-            .filter_map(move |(i, &(s1, cell))| {
-                let step = s1.checked_sub(1)?;
-                (step <= t && t - step < self.window).then_some(Sighting {
-                    id: (i / w) as u16,
-                    step,
-                    cell,
+    /// Rows live at step `t`, newest first: `(row, step)`.
+    fn live_rows(&self, t: u32) -> impl Iterator<Item = (usize, u32)> + '_ {
+        (0..self.window.min(t + 1)).filter_map(move |age| {
+            let step = t - age;
+            let r = (step % self.window) as usize;
+            (self.row_step[r] == step + 1).then_some((r, step))
+        })
+    }
+
+    fn row(&self, r: usize, step: u32) -> impl Iterator<Item = Sighting> + '_ {
+        let words = &self.occupied[r * self.words..(r + 1) * self.words];
+        words.iter().enumerate().flat_map(move |(w, &bits)| {
+            let mut bits = bits;
+            std::iter::from_fn(move || {
+                (bits != 0).then(|| {
+                    let b = bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    let id = w * 64 + b;
+                    Sighting {
+                        id: id as u16,
+                        step,
+                        cell: self.cells[r * self.ids + id],
+                    }
                 })
             })
+        })
+    }
+
+    /// The sightings still inside the window at step `t` (age `t - step < window`), newest
+    /// step first.
+    pub fn live(&self, t: u32) -> impl Iterator<Item = Sighting> + '_ {
+        self.live_rows(t)
+            .flat_map(move |(r, step)| self.row(r, step))
+    }
+
+    /// The live sightings at step `t` of the rows changed after version `since`.
+    pub fn changed_since(&self, since: u32, t: u32) -> impl Iterator<Item = Sighting> + '_ {
+        self.live_rows(t)
+            .filter(move |&(r, _)| self.row_version[r] > since)
+            .flat_map(move |(r, step)| self.row(r, step))
     }
 
     /// The newest live sighting of `id` at step `t`.
     pub fn newest(&self, id: u16, t: u32) -> Option<Sighting> {
-        let w = self.window as usize;
-        let row = &self.slots[id as usize * w..(id as usize + 1) * w];
-        row.iter()
-            .filter_map(|&(s1, cell)| {
-                let step = s1.checked_sub(1)?;
-                (step <= t && t - step < self.window).then_some(Sighting { id, step, cell })
+        let id = id as usize;
+        self.live_rows(t).find_map(|(r, step)| {
+            (self.occupied[r * self.words + id / 64] >> (id % 64) & 1 == 1).then(|| Sighting {
+                id: id as u16,
+                step,
+                cell: self.cells[r * self.ids + id],
             })
-            .max_by_key(|s| s.step)
+        })
     }
 }
 
@@ -442,18 +511,20 @@ impl Knowledge {
         });
     }
 
-    /// Records that UAV `id` was at `cell` at step `t`.
+    /// Records that UAV `id` was at `cell` at step `t` (sensing).
     pub fn record_uav(&mut self, id: u16, cell: Cell, t: u32) {
-        self.uavs.record(Sighting { id, step: t, cell });
+        self.uavs
+            .record(Sighting { id, step: t, cell }, sense_version(t));
     }
 
-    /// Records that target `id` was at `cell` at step `t`.
+    /// Records that target `id` was at `cell` at step `t` (sensing).
     pub fn record_target(&mut self, id: u16, cell: Cell, t: u32) {
-        self.targets.record(Sighting { id, step: t, cell });
+        self.targets
+            .record(Sighting { id, step: t, cell }, sense_version(t));
     }
 
-    /// Writes into `out` the tiles with a version above `since` and every sighting live at
-    /// step `t`.
+    /// Writes into `out` the tiles and the sighting rows with a version above `since` (the
+    /// sightings live at step `t`).
     pub fn delta_since(&self, from: u16, since: u32, t: u32, out: &mut MapDelta) {
         out.clear();
         out.from = from;
@@ -469,8 +540,9 @@ impl Knowledge {
                     .gather(id, self.cells.raw(), &mut out.stamps[start..]);
             }
         }
-        out.uav_sightings.extend(self.uavs.live(t));
-        out.target_sightings.extend(self.targets.live(t));
+        out.uav_sightings.extend(self.uavs.changed_since(since, t));
+        out.target_sightings
+            .extend(self.targets.changed_since(since, t));
     }
 
     /// Checks that a delta fits these maps: shapes, tile ids, stamps, sighting ids and cells.
@@ -482,6 +554,12 @@ impl Knowledge {
     /// refused whole if it does not fit.
     pub fn merge(&mut self, d: &MapDelta, t: u32) -> Result<(), DeltaError> {
         self.check(d)?;
+        self.merge_trusted(d, t);
+        Ok(())
+    }
+
+    /// [`Self::merge`] for a delta already checked against this mission (the relay's output).
+    pub fn merge_trusted(&mut self, d: &MapDelta, t: u32) {
         let w = self.cells.grid().width as usize;
         let v = merge_version(t);
         for (i, &id) in d.tile_ids.iter().enumerate() {
@@ -491,21 +569,19 @@ impl Knowledge {
             let mut changed = false;
             for dx in 0..nx as usize {
                 let row = (x0 as usize + dx) * w + y0 as usize;
-                for dy in 0..ny as usize {
-                    changed |= self.cells.raise(row + dy, tile[dx * TILE as usize + dy]);
-                }
+                let src = &tile[dx * TILE as usize..dx * TILE as usize + ny as usize];
+                changed |= self.cells.raise_run(row, src);
             }
             if changed {
                 self.tile_version[id] = v;
             }
         }
         for &s in &d.uav_sightings {
-            self.uavs.record(s);
+            self.uavs.record(s, v);
         }
         for &s in &d.target_sightings {
-            self.targets.record(s);
+            self.targets.record(s, v);
         }
-        Ok(())
     }
 
     /// MU value at `cell` and step `t` as seen by UAV `own` (its own trail excluded).
@@ -527,19 +603,15 @@ impl Knowledge {
     }
 
     /// `min(sum over cells of the MT value, 1)` at step `t` (h_r1, eq. 31). Allocation-free:
-    /// a cell counts once, through its newest sighting.
+    /// sightings come newest first, so a cell counts once, through the first one met.
     pub fn target_value_sum_clipped(&self, t: u32, decay: u32) -> f64 {
         let mut sum = 0.0;
         for (i, s) in self.targets.live(t).enumerate() {
             let v = decayed(t, s.step, decay);
             if v == 0.0 {
-                continue;
+                break;
             }
-            let shadowed =
-                self.targets.live(t).enumerate().any(|(j, o)| {
-                    o.cell == s.cell && (o.step > s.step || (o.step == s.step && j < i))
-                });
-            if !shadowed {
+            if !self.targets.live(t).take(i).any(|o| o.cell == s.cell) {
                 sum += f64::from(v);
                 if sum >= 1.0 {
                     return 1.0;

@@ -5,16 +5,18 @@
 //! sending the rest makes every merge equal the spec's full-map merge at delta bandwidth.
 
 use crate::geometry::Grid;
-use crate::maps::{check_delta, DeltaError, MapDelta, Sighting, TileLayout, TILE_CELLS};
+use crate::maps::{check_delta, DeltaError, MapDelta, SightingTable, TileLayout, TILE_CELLS};
 
-#[derive(Clone, Debug, Default)]
+/// The relay's copy of one UAV's maps, with the sender's tile versions and, for sighting
+/// rows, the version of the delta that last changed them.
+#[derive(Clone, Debug)]
 struct Mirror {
     step: u32,
     version: u32,
     stamps: Vec<u16>,
     tile_version: Vec<u32>,
-    uav_sightings: Vec<Sighting>,
-    target_sightings: Vec<Sighting>,
+    uavs: SightingTable,
+    targets: SightingTable,
 }
 
 /// Mirrors of every UAV's published maps, and what each receiver already got from each sender.
@@ -30,13 +32,17 @@ pub struct Relay {
 }
 
 impl Relay {
-    /// A relay for `uavs` UAVs and `targets` target ids on `grid`.
-    pub fn new(grid: Grid, uavs: usize, targets: usize) -> Self {
+    /// A relay for `uavs` UAVs and `targets` target ids on `grid`, sightings remembered for
+    /// `window` steps.
+    pub fn new(grid: Grid, uavs: usize, targets: usize, window: u32) -> Self {
         let layout = TileLayout::new(grid);
         let mirror = Mirror {
+            step: 0,
+            version: 0,
             stamps: vec![0; layout.count() * TILE_CELLS],
             tile_version: vec![0; layout.count()],
-            ..Mirror::default()
+            uavs: SightingTable::new(uavs, window),
+            targets: SightingTable::new(targets, window),
         };
         Self {
             layout,
@@ -48,8 +54,8 @@ impl Relay {
         }
     }
 
-    /// Takes in a UAV's published delta (tiles newer than the mirror's replace them; the
-    /// sightings replace the mirror's). A delta that does not fit is refused whole.
+    /// Takes in a UAV's published delta (tiles newer than the mirror's replace them, sightings
+    /// are recorded). A delta that does not fit is refused whole.
     pub fn accept(&mut self, d: &MapDelta) -> Result<(), DeltaError> {
         if d.from as usize >= self.uavs {
             return Err(DeltaError::Sender {
@@ -66,10 +72,14 @@ impl Relay {
                 m.stamps[id * TILE_CELLS..(id + 1) * TILE_CELLS].copy_from_slice(d.tile(i));
             }
         }
-        m.step = d.step;
+        m.step = m.step.max(d.step);
         m.version = m.version.max(d.version);
-        m.uav_sightings.clone_from(&d.uav_sightings);
-        m.target_sightings.clone_from(&d.target_sightings);
+        for &s in &d.uav_sightings {
+            m.uavs.record(s, d.version);
+        }
+        for &s in &d.target_sightings {
+            m.targets.record(s, d.version);
+        }
         Ok(())
     }
 
@@ -91,9 +101,11 @@ impl Relay {
             }
         }
         self.tiles_relayed += out.tile_ids.len() as u64;
+        out.uav_sightings
+            .extend(m.uavs.changed_since(*done, m.step));
+        out.target_sightings
+            .extend(m.targets.changed_since(*done, m.step));
         *done = (*done).max(m.version);
-        out.uav_sightings.extend_from_slice(&m.uav_sightings);
-        out.target_sightings.extend_from_slice(&m.target_sightings);
     }
 
     /// Tiles handed to receivers so far.

@@ -43,7 +43,12 @@ impl Mission {
             .collect();
         let mut mission = Self {
             world: World::new(config.clone(), footprint),
-            relay: Relay::new(Grid::of(&config), m, config.targets as usize),
+            relay: Relay::new(
+                Grid::of(&config),
+                m,
+                config.targets as usize,
+                config.sighting_window(),
+            ),
             agents,
             order: (0..m).collect(),
             sensing: Sensing::default(),
@@ -115,9 +120,8 @@ impl Mission {
             for &s in &self.order {
                 if self.world.in_range(r, s) {
                     self.relay.deliver(r, s, &mut self.delta);
-                    self.agents[r]
-                        .merge(&self.delta)
-                        .expect("a relayed delta fits the receiver");
+                    // The relay checked the sender's delta when it accepted it.
+                    self.agents[r].merge_trusted(&self.delta);
                 }
             }
         }
