@@ -5,6 +5,13 @@ set -euo pipefail
 need_apt=()
 # Plots (argus sweep) render text with DejaVu Sans.
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || need_apt+=(fonts-dejavu-core)
+# ONNX policies (argus_onnx) load ONNX Runtime from a PyPI wheel in <repo>/.venv.
+root="$(cd "$(dirname "$0")/.." && pwd)"
+venv="$root/.venv"
+if [ ! -x "$venv/bin/python" ]; then
+  command -v python3 >/dev/null || need_apt+=(python3)
+  python3 -c 'import ensurepip, venv' 2>/dev/null || need_apt+=(python3-venv)
+fi
 
 if [ ${#need_apt[@]} -gt 0 ]; then
   if [ "$(id -u)" -ne 0 ]; then
@@ -17,3 +24,11 @@ if [ ${#need_apt[@]} -gt 0 ]; then
 fi
 
 command -v cargo >/dev/null || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
+
+# onnxruntime 1.31 (its libonnxruntime.so.1.31.* is what ort loads) and onnx (the checker the
+# tests run). Nothing happens when both are already there.
+if ! "$venv/bin/python" -c 'import onnx, onnxruntime as o, sys; sys.exit(not o.__version__.startswith("1.31."))' 2>/dev/null; then
+  [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+  echo "setup: installing onnxruntime==1.31.* and onnx into $venv" >&2
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check 'onnxruntime==1.31.*' onnx
+fi

@@ -1,17 +1,21 @@
 //! `argus eval`: one policy over seeded episodes (spec §7).
 
+use crate::policy::{Exec, PolicyArg};
 use crate::scenario::ScenarioArgs;
 use anyhow::Result;
 use argus_core::{evaluate, Estimate, MetricsSummary};
-use argus_policies::PolicySpec;
 use clap::Args;
 
 /// Options of `argus eval`.
 #[derive(Args, Debug)]
 pub struct EvalArgs {
-    /// Policy: random, random-waypoint, a-cmommt, p-cmommt, pamts.
+    /// Policy: random, random-waypoint, a-cmommt, p-cmommt, pamts, or onnx:PATH (an exported
+    /// policy network, run by ONNX Runtime).
     #[arg(long, value_name = "NAME")]
-    pub policy: PolicySpec,
+    pub policy: PolicyArg,
+    /// How an onnx: policy picks actions from its probabilities.
+    #[arg(long, value_enum, default_value_t = Exec::Sample)]
+    pub exec: Exec,
     /// Number of episodes (episode i uses seed + i).
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
     pub episodes: u32,
@@ -26,10 +30,14 @@ pub struct EvalArgs {
 pub fn run(args: &EvalArgs) -> Result<()> {
     let config = args.scenario.load()?;
     let episodes = args.episodes as usize;
-    let summary = MetricsSummary::of(&evaluate(&config, &args.policy, episodes)?);
+    let policy = args.policy.load(args.exec)?;
+    policy.check(&config)?;
+    let summary = MetricsSummary::of(&evaluate(&config, &policy, episodes)?);
+    let exec = policy.is_onnx().then_some(args.exec.name());
     if args.json {
         let out = serde_json::json!({
             "policy": args.policy.name(),
+            "exec": exec,
             "episodes": episodes,
             "seed": config.seed,
             "config": config,
@@ -40,8 +48,9 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
-            "policy {}, {} episodes (seeds {}..={})",
+            "policy {}{}, {} episodes (seeds {}..={})",
             args.policy,
+            exec.map(|e| format!(" ({e})")).unwrap_or_default(),
             episodes,
             config.seed,
             config.seed.wrapping_add(episodes as u64 - 1)

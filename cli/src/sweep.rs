@@ -1,11 +1,11 @@
 //! `argus sweep`: the paper's Figs. 7-10 (spec §9) as a CSV and one plot per metric.
 
 use crate::plot::{self, Point, Series};
+use crate::policy::{Exec, PolicyArg};
 use crate::scenario::ScenarioArgs;
 use anyhow::{anyhow, bail, Context, Result};
 use argus_core::sweep::{figure, Figure};
 use argus_core::{evaluate, MetricsSummary};
-use argus_policies::PolicySpec;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -17,9 +17,13 @@ pub struct SweepArgs {
     /// Paper figure: 7 (uavs), 8 (steps), 9 (grid side), 10 (comm_range).
     #[arg(long, value_parser = clap::value_parser!(u32).range(7..=10))]
     pub figure: u32,
-    /// Comma-separated policies [default: a-cmommt,p-cmommt,pamts,random].
+    /// Comma-separated policies, baseline names or onnx:PATH
+    /// [default: a-cmommt,p-cmommt,pamts,random].
     #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
-    pub policies: Vec<PolicySpec>,
+    pub policies: Vec<PolicyArg>,
+    /// How onnx: policies pick actions from their probabilities.
+    #[arg(long, value_enum, default_value_t = Exec::Sample)]
+    pub exec: Exec,
     /// Episodes per (policy, value) point.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
     pub episodes: u32,
@@ -67,17 +71,24 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         );
     }
     let base = args.scenario.load()?;
-    let policies: Vec<PolicySpec> = if args.policies.is_empty() {
-        PolicySpec::BASELINES.to_vec()
+    let names: Vec<PolicyArg> = if args.policies.is_empty() {
+        PolicyArg::baselines()
     } else {
         args.policies.clone()
     };
     // Fail before spending time on episodes.
     plot::ensure_font()?;
+    let policies = names
+        .iter()
+        .map(|p| p.load(args.exec))
+        .collect::<Result<Vec<_>>>()?;
     for &v in fig.values {
-        fig.configure(&base, v)
-            .validate()
-            .with_context(|| format!("figure {} at {} = {v}", fig.number, fig.parameter))?;
+        let config = fig.configure(&base, v);
+        let at = || format!("figure {} at {} = {v}", fig.number, fig.parameter);
+        config.validate().with_context(at)?;
+        for p in &policies {
+            p.check(&config).with_context(at)?;
+        }
     }
     let out = args
         .out
@@ -87,7 +98,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
 
     let episodes = args.episodes as usize;
-    let bar = ProgressBar::new((policies.len() * fig.values.len()) as u64);
+    let bar = ProgressBar::new((names.len() * fig.values.len()) as u64);
     bar.set_style(
         ProgressStyle::with_template(
             "{bar:30} {pos}/{len} points, {elapsed} elapsed, ETA {eta}  {msg}",
@@ -95,16 +106,16 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .expect("valid template"),
     );
     let mut rows = Vec::new();
-    for policy in &policies {
+    for (name, policy) in names.iter().map(PolicyArg::name).zip(&policies) {
         for &value in fig.values {
-            bar.set_message(format!("{policy} {}={value}", fig.parameter));
+            bar.set_message(format!("{name} {}={value}", fig.parameter));
             let config = fig.configure(&base, value);
             let s = MetricsSummary::of(&evaluate(&config, policy, episodes)?);
             rows.push(Row {
                 figure: fig.number,
                 parameter: fig.parameter,
                 value,
-                policy: policy.name().to_owned(),
+                policy: name.clone(),
                 episodes,
                 eta: s.eta.mean,
                 eta_se: s.eta.se,
@@ -121,7 +132,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let csv_path = out.join(format!("fig{}.csv", fig.number));
     write_csv(&csv_path, &rows)?;
     println!("wrote {}", csv_path.display());
-    for path in write_plots(fig, &policies, &rows, &out)? {
+    let names: Vec<String> = names.iter().map(PolicyArg::name).collect();
+    for path in write_plots(fig, &names, &rows, &out)? {
         println!("wrote {}", path.display());
     }
     Ok(())
@@ -140,7 +152,7 @@ fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
 /// One PNG per metric; returns the paths written.
 fn write_plots(
     fig: &Figure,
-    policies: &[PolicySpec],
+    policies: &[String],
     rows: &[Row],
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
@@ -157,10 +169,10 @@ fn write_plots(
         let series: Vec<Series> = policies
             .iter()
             .map(|p| Series {
-                name: p.name().to_owned(),
+                name: p.clone(),
                 points: rows
                     .iter()
-                    .filter(|r| r.policy == p.name())
+                    .filter(|r| &r.policy == p)
                     .map(|r| {
                         let (mean, se) = pick(r);
                         Point {

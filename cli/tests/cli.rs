@@ -124,6 +124,7 @@ fn unknown_policy_is_rejected() {
     assert!(!o.status.success());
     let err = stderr(&o);
     assert!(err.contains("unknown policy `teleport`"), "{err}");
+    assert!(err.contains("onnx:PATH"), "{err}");
     let o = argus(&["sweep", "--figure", "10", "--policies", "random,teleport"]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("unknown policy `teleport`"));
@@ -217,4 +218,66 @@ fn sweep_refuses_to_override_the_swept_parameter() {
         err.contains("grid_width") && err.contains("figure 9"),
         "{err}"
     );
+}
+
+/// A random-weight policy network exported to ONNX (needs `.venv` from scripts/setup.sh).
+fn random_onnx_policy(name: &str) -> PathBuf {
+    use rand::SeedableRng;
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onnx_policy");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let net = argus_nn::Net::init(9, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
+    argus_onnx::write_policy(&net, &path, &[]).unwrap();
+    path
+}
+
+#[test]
+fn eval_runs_an_onnx_policy() {
+    let path = random_onnx_policy("eval.onnx");
+    let spec = format!("onnx:{}", path.display());
+    for exec in ["sample", "greedy"] {
+        let mut args = vec!["eval", "--policy", &spec, "--exec", exec];
+        args.extend(words("--episodes 2 --json --set steps=20"));
+        let o = argus(&args);
+        assert!(
+            o.status.success(),
+            "{} (the ONNX Runtime library comes from scripts/setup.sh)",
+            stderr(&o)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+        assert_eq!(v["policy"], spec.as_str());
+        assert_eq!(v["exec"], exec);
+        assert_eq!(v["episodes"], 2);
+        for m in ["eta", "sigma", "beta"] {
+            let mean = v[m]["mean"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&mean), "{m} = {mean}");
+        }
+    }
+
+    let o = argus(&["eval", "--policy", &spec, "--set", "crop=11"]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("crop") && err.contains("21"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+
+    let o = argus(&["eval", "--policy", "onnx:/nonexistent/p.onnx"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent/p.onnx"), "{}", stderr(&o));
+}
+
+#[test]
+fn sweep_accepts_onnx_policies() {
+    let path = random_onnx_policy("sweep.onnx");
+    let spec = format!("onnx:{}", path.display());
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sweep_fig10_onnx");
+    let _ = std::fs::remove_dir_all(&out);
+    let policies = format!("random,{spec}");
+    let mut args = vec!["sweep", "--figure", "10", "--policies", &policies];
+    args.extend(words("--episodes 1 --exec greedy --set steps=10"));
+    args.extend(["--out", out.to_str().unwrap()]);
+    let o = argus(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("fig10.csv")).expect("fig10.csv");
+    let onnx_rows = csv.lines().filter(|l| l.contains(&spec)).count();
+    assert_eq!(onnx_rows, 5, "{csv}");
 }
