@@ -1,14 +1,17 @@
 //! `argus`: evaluate CMUOMMT policies and run the paper's sweeps (spec §7, §9).
 //!
 //! ```text
-//! argus eval  --policy pamts --episodes 50 [--scenario FILE] [--set key=value ...] [--seed S] [--json]
+//! argus eval  --policy pamts|onnx:PATH [--exec sample|greedy] --episodes 50 [--scenario FILE] [--set key=value ...] [--seed S] [--json]
 //! argus sweep --figure 7|8|9|10 [--policies a,b] [--episodes 50] [--out DIR] [scenario options]
+//! argus train [--episodes 3000] [PPO flags] [--out runs/train] [--resume]
 //! ```
 
 mod eval;
 mod plot;
+mod policy;
 mod scenario;
 mod sweep;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +29,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Run one of the paper's sweeps (Figs. 7-10) and write a CSV and plots.
     Sweep(sweep::SweepArgs),
+    /// Train the policy with PPO (Algorithm 1) and write logs, curve and checkpoints.
+    Train(Box<train::TrainArgs>),
 }
 
 fn main() {
@@ -33,6 +38,7 @@ fn main() {
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Train(args) => train::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -19,6 +19,10 @@ fn main() {
             adam.step(&mut net2, &g);
         }
         let dt = t.elapsed().as_secs_f64() / iters as f64;
-        println!("batch {batch}: {:.2} ms/step, {:.0} samples/s", dt * 1e3, batch as f64 / dt);
+        println!(
+            "batch {batch}: {:.2} ms/step, {:.0} samples/s",
+            dt * 1e3,
+            batch as f64 / dt
+        );
     }
 }

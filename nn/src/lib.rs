@@ -454,6 +454,16 @@ pub fn softmax(logits: &[f32], cols: usize, probs: &mut [f32]) {
     }
 }
 
+/// Zero for magnitudes below 1e-30 (well above the subnormal range), else `x`.
+#[inline]
+fn flush(x: f32) -> f32 {
+    if x.abs() < 1e-30 {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// Adam (Kingma & Ba), with PyTorch's defaults for everything but the learning rate.
 #[derive(Clone, Debug)]
 pub struct Adam {
@@ -513,8 +523,10 @@ impl Adam {
             .zip(self.v.tensors_mut())
         {
             for i in 0..p.len() {
-                m[i] = b1 * m[i] + (1.0 - b1) * g[i];
-                v[i] = b2 * v[i] + (1.0 - b2) * g[i] * g[i];
+                // Moments of parameters whose gradient stays 0 (dead ReLU units) decay towards
+                // subnormal floats, which are ~100x slower on x86: flush them to zero.
+                m[i] = flush(b1 * m[i] + (1.0 - b1) * g[i]);
+                v[i] = flush(b2 * v[i] + (1.0 - b2) * g[i] * g[i]);
                 p[i] -= step * m[i] / (v[i].sqrt() / c2_sqrt + self.eps);
             }
         }

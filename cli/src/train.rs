@@ -1,0 +1,317 @@
+//! `argus train`: PPO on the paper's configuration, with logs, curve, checkpoints and resume.
+
+use crate::plot::{self, Point, Series};
+use crate::scenario::ScenarioArgs;
+use anyhow::{bail, Context, Result};
+use argus_core::{evaluate, ActionSelection, MetricsSummary};
+use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer, UpdateStats};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Offset of training mission seeds, so that they never meet the evaluation seeds (0, 1, ...).
+pub const TRAIN_SEED_OFFSET: u64 = 1_000_000;
+
+/// Options of `argus train`. Every PPO value defaults to the paper's Table 1.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Training episodes.
+    #[arg(long, default_value_t = 3000)]
+    pub episodes: u64,
+    /// Episodes collected per update (the paper: 1).
+    #[arg(long, default_value_t = 1)]
+    pub envs: usize,
+    /// Discount factor gamma.
+    #[arg(long, default_value_t = 0.99)]
+    pub gamma: f32,
+    /// Surrogate clip range epsilon.
+    #[arg(long, default_value_t = 0.1)]
+    pub clip: f32,
+    /// Policy learning rate.
+    #[arg(long, default_value_t = 5e-5)]
+    pub lr_policy: f32,
+    /// Value learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr_value: f32,
+    /// Minibatch size.
+    #[arg(long, default_value_t = 64)]
+    pub minibatch: usize,
+    /// Policy epochs per update (E_pi).
+    #[arg(long, default_value_t = 10)]
+    pub epochs_policy: u32,
+    /// Value epochs per update (E_V).
+    #[arg(long, default_value_t = 10)]
+    pub epochs_value: u32,
+    /// Entropy bonus coefficient.
+    #[arg(long, default_value_t = 0.0)]
+    pub entropy: f32,
+    /// Normalise advantages per update.
+    #[arg(long)]
+    pub normalize_advantages: bool,
+    /// Factor applied to rewards before computing returns.
+    #[arg(long, default_value_t = 1.0)]
+    pub reward_scale: f32,
+    /// Seed of the trainer's stream (weights, sampling, shuffling).
+    #[arg(long, default_value_t = 0)]
+    pub train_seed: u64,
+    /// Log (stdout and log.csv) every this many episodes.
+    #[arg(long, default_value_t = 100)]
+    pub log_every: u64,
+    /// Write a checkpoint every this many episodes (a multiple of --log-every).
+    #[arg(long, default_value_t = 100)]
+    pub checkpoint_every: u64,
+    /// Run folder: log.csv, curve.png, checkpoint.safetensors, policy weights.
+    #[arg(long, default_value = "runs/train")]
+    pub out: PathBuf,
+    /// Continue from OUT/checkpoint.safetensors (the PPO settings come from the checkpoint;
+    /// --episodes may extend the schedule).
+    #[arg(long)]
+    pub resume: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Episodes of the final evaluation (seeds 0..).
+    #[arg(long, default_value_t = 50)]
+    pub eval_episodes: usize,
+    /// Mission of the training episodes; its seed is offset by 1,000,000.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+}
+
+/// One row of log.csv: the episodes since the previous row.
+#[derive(Serialize, Deserialize, Debug, Clone)]
+pub struct LogRow {
+    /// Episodes trained when the row was written.
+    pub episodes: u64,
+    /// Mean per-episode return (averaged over UAVs).
+    pub return_mean: f64,
+    /// Variance of the per-episode return.
+    pub return_var: f64,
+    /// Mean policy loss.
+    pub policy_loss: f64,
+    /// Mean value loss.
+    pub value_loss: f64,
+    /// Mean approximate KL.
+    pub approx_kl: f64,
+    /// Mean clip fraction.
+    pub clip_fraction: f64,
+    /// Mean policy entropy.
+    pub entropy: f64,
+    /// Mean eta of the training episodes.
+    pub eta: f64,
+    /// Mean sigma of the training episodes.
+    pub sigma: f64,
+    /// Mean beta of the training episodes.
+    pub beta: f64,
+    /// Sample-gradients per second (both nets).
+    pub gradients_per_s: f64,
+    /// Wall time since the start (or resume) of this process.
+    pub wall_s: f64,
+}
+
+fn ppo_config(a: &TrainArgs) -> PpoConfig {
+    PpoConfig {
+        episodes: a.episodes,
+        envs: a.envs,
+        gamma: a.gamma,
+        clip: a.clip,
+        lr_policy: a.lr_policy,
+        lr_value: a.lr_value,
+        minibatch: a.minibatch,
+        epochs_policy: a.epochs_policy,
+        epochs_value: a.epochs_value,
+        entropy: a.entropy,
+        normalize_advantages: a.normalize_advantages,
+        reward_scale: a.reward_scale,
+        seed: a.train_seed,
+    }
+}
+
+fn summarise(window: &[UpdateStats], wall_s: f64) -> LogRow {
+    let returns: Vec<f64> = window
+        .iter()
+        .flat_map(|s| s.returns.iter().copied())
+        .collect();
+    let n = returns.len().max(1) as f64;
+    let mean = returns.iter().sum::<f64>() / n;
+    let var = returns.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / n;
+    let k = window.len().max(1) as f64;
+    let avg = |f: fn(&UpdateStats) -> f64| window.iter().map(f).sum::<f64>() / k;
+    LogRow {
+        episodes: window.last().map_or(0, |s| s.episodes),
+        return_mean: mean,
+        return_var: var,
+        policy_loss: avg(|s| s.policy_loss),
+        value_loss: avg(|s| s.value_loss),
+        approx_kl: avg(|s| s.approx_kl),
+        clip_fraction: avg(|s| s.clip_fraction),
+        entropy: avg(|s| s.entropy),
+        eta: avg(|s| s.eta),
+        sigma: avg(|s| s.sigma),
+        beta: avg(|s| s.beta),
+        gradients_per_s: avg(|s| s.gradients_per_s),
+        wall_s,
+    }
+}
+
+fn read_log(path: &Path, upto: u64) -> Result<Vec<LogRow>> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let mut r =
+        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let rows: Vec<LogRow> = r.deserialize().collect::<Result<_, _>>()?;
+    Ok(rows
+        .into_iter()
+        .filter(|row| row.episodes <= upto)
+        .collect())
+}
+
+fn write_log(path: &Path, rows: &[LogRow]) -> Result<()> {
+    let mut w =
+        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
+    for row in rows {
+        w.serialize(row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn plot_curve(path: &Path, rows: &[LogRow]) -> Result<()> {
+    let series = [Series {
+        name: "return (mean +- std over the window)".into(),
+        points: rows
+            .iter()
+            .map(|r| Point {
+                x: r.episodes as f64,
+                mean: r.return_mean,
+                se: r.return_var.sqrt(),
+            })
+            .collect(),
+    }];
+    plot::line_chart(
+        path,
+        "PPO training: per-episode return averaged over UAVs",
+        "episodes",
+        "return",
+        &series,
+    )
+}
+
+/// Runs `argus train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    if let Some(n) = args.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot set the thread count")?;
+    }
+    if args.log_every == 0
+        || args.checkpoint_every == 0
+        || !args.checkpoint_every.is_multiple_of(args.log_every)
+    {
+        bail!(
+            "--checkpoint-every ({}) must be a positive multiple of --log-every ({})",
+            args.checkpoint_every,
+            args.log_every
+        );
+    }
+    plot::ensure_font()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let checkpoint = args.out.join("checkpoint.safetensors");
+    let log_path = args.out.join("log.csv");
+    let mut trainer = if args.resume {
+        Trainer::resume(&checkpoint, Some(args.episodes))?
+    } else {
+        let mut mission = args.scenario.load()?;
+        mission.seed = mission.seed.wrapping_add(TRAIN_SEED_OFFSET);
+        Trainer::new(mission, ppo_config(args))?
+    };
+    let mut rows = if args.resume {
+        read_log(&log_path, trainer.episodes_done())?
+    } else {
+        Vec::new()
+    };
+    let bar = ProgressBar::new(trainer.ppo.episodes);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} episodes, {elapsed} elapsed, ETA {eta}  {msg}",
+        )
+        .expect("valid template"),
+    );
+    bar.set_position(trainer.episodes_done());
+    let started = Instant::now();
+    let mut window = Vec::new();
+    let mut next_log = (trainer.episodes_done() / args.log_every + 1) * args.log_every;
+    let mut next_checkpoint =
+        (trainer.episodes_done() / args.checkpoint_every + 1) * args.checkpoint_every;
+    while !trainer.is_done() {
+        let stats = trainer.update();
+        bar.set_position(stats.episodes);
+        window.push(stats);
+        let done = trainer.episodes_done();
+        if done >= next_log || trainer.is_done() {
+            let row = summarise(&window, started.elapsed().as_secs_f64());
+            window.clear();
+            let line = format!(
+                "ep {:>5}  return {:>8.2} (var {:>8.2})  pl {:>8.4}  vl {:>8.3}  kl {:.5}  clip {:.3}  ent {:.3}  eta {:.3} sigma {:.3} beta {:.3}  {:.0} grad/s",
+                row.episodes, row.return_mean, row.return_var, row.policy_loss, row.value_loss,
+                row.approx_kl, row.clip_fraction, row.entropy, row.eta, row.sigma, row.beta,
+                row.gradients_per_s
+            );
+            // A hidden bar (no terminal) drops println: print directly then.
+            if bar.is_hidden() {
+                println!("{line}");
+            } else {
+                bar.println(line);
+            }
+            rows.push(row);
+            write_log(&log_path, &rows)?;
+            plot_curve(&args.out.join("curve.png"), &rows)?;
+            next_log += args.log_every;
+        }
+        if done >= next_checkpoint || trainer.is_done() {
+            trainer.save(&checkpoint)?;
+            next_checkpoint += args.checkpoint_every;
+        }
+    }
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let eval_cfg = argus_core::MissionConfig {
+        seed: 0,
+        ..trainer.mission.clone()
+    };
+    let factory = NetPolicyFactory {
+        net: Arc::new(trainer.policy.clone()),
+        selection: ActionSelection::Sample,
+    };
+    let summary = MetricsSummary::of(&evaluate(&eval_cfg, &factory, args.eval_episodes)?);
+    println!(
+        "trained {} episodes in {:.0} s; evaluation over {} episodes (seeds 0..): eta {:.4} +- {:.4}, sigma {:.4} +- {:.4}, beta {:.4} +- {:.4}",
+        trainer.episodes_done(),
+        wall,
+        summary.episodes,
+        summary.eta.mean,
+        summary.eta.se,
+        summary.sigma.mean,
+        summary.sigma.se,
+        summary.beta.mean,
+        summary.beta.se
+    );
+    let report = serde_json::json!({
+        "episodes": trainer.episodes_done(),
+        "wall_s_this_process": wall,
+        "mission": trainer.mission,
+        "ppo": trainer.ppo,
+        "evaluation": summary,
+    });
+    std::fs::write(
+        args.out.join("report.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+    Ok(())
+}

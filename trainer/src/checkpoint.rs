@@ -1,0 +1,155 @@
+//! Checkpoints: both nets and their Adam moments as safetensors, the rest of the trainer's
+//! state (configs, episode count, Adam steps, the trainer's random stream) as JSON metadata in
+//! the same file. Resuming from one continues exactly as if the run had not stopped.
+
+use crate::{PpoConfig, TrainError, Trainer};
+use argus_core::{MissionConfig, VecMission};
+use argus_nn::{tensor_shapes, Net, ACTIONS};
+use rand_chacha::ChaCha8Rng;
+use safetensors::tensor::{Dtype, TensorView};
+use safetensors::SafeTensors;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::Path;
+
+#[derive(Serialize, Deserialize)]
+struct State {
+    mission: MissionConfig,
+    ppo: PpoConfig,
+    episodes_done: u64,
+    policy_adam_steps: u32,
+    value_adam_steps: u32,
+    rng: ChaCha8Rng,
+}
+
+const STATE_KEY: &str = "argus_trainer_state";
+
+fn err(path: &Path, message: impl ToString) -> TrainError {
+    TrainError::Checkpoint {
+        path: path.display().to_string(),
+        message: message.to_string(),
+    }
+}
+
+fn bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// The tensors of a net under `prefix.`, as (name, shape, little-endian bytes).
+fn named(prefix: &str, net: &Net) -> Vec<(String, Vec<usize>, Vec<u8>)> {
+    tensor_shapes(net.out)
+        .into_iter()
+        .zip(net.tensors())
+        .map(|((name, shape), t)| (format!("{prefix}.{name}"), shape, bytes(t)))
+        .collect()
+}
+
+fn read_net(
+    st: &SafeTensors<'_>,
+    prefix: &str,
+    out: usize,
+    path: &Path,
+) -> Result<Net, TrainError> {
+    let mut net = Net::zeros(out);
+    for ((name, shape), t) in tensor_shapes(out).into_iter().zip(net.tensors_mut()) {
+        let key = format!("{prefix}.{name}");
+        let view = st
+            .tensor(&key)
+            .map_err(|e| err(path, format!("{key}: {e}")))?;
+        if view.dtype() != Dtype::F32 || view.shape() != shape.as_slice() {
+            return Err(err(
+                path,
+                format!(
+                    "{key}: expected f32 {shape:?}, found {:?} {:?}",
+                    view.dtype(),
+                    view.shape()
+                ),
+            ));
+        }
+        for (dst, src) in t.iter_mut().zip(view.data().chunks_exact(4)) {
+            *dst = f32::from_le_bytes(src.try_into().expect("4 bytes"));
+        }
+    }
+    Ok(net)
+}
+
+impl Trainer {
+    /// Writes a checkpoint (between updates).
+    pub fn save(&self, path: &Path) -> Result<(), TrainError> {
+        let (pm, pv) = self.policy_opt.moments();
+        let (vm, vv) = self.value_opt.moments();
+        let mut tensors = Vec::new();
+        for (prefix, net) in [
+            ("policy", &self.policy),
+            ("value", &self.value),
+            ("policy_adam_m", pm),
+            ("policy_adam_v", pv),
+            ("value_adam_m", vm),
+            ("value_adam_v", vv),
+        ] {
+            tensors.extend(named(prefix, net));
+        }
+        let state = State {
+            mission: self.mission.clone(),
+            ppo: self.ppo.clone(),
+            episodes_done: self.episodes_done,
+            policy_adam_steps: self.policy_opt.t,
+            value_adam_steps: self.value_opt.t,
+            rng: self.rng.clone(),
+        };
+        let meta = HashMap::from([(
+            STATE_KEY.to_owned(),
+            serde_json::to_string(&state).map_err(|e| err(path, e))?,
+        )]);
+        let views = tensors
+            .iter()
+            .map(|(n, s, b)| Ok((n.clone(), TensorView::new(Dtype::F32, s.clone(), b)?)))
+            .collect::<Result<Vec<_>, safetensors::SafeTensorError>>()
+            .map_err(|e| err(path, e))?;
+        let tmp = path.with_extension("tmp");
+        safetensors::serialize_to_file(views, Some(meta), &tmp).map_err(|e| err(path, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+    }
+
+    /// Restores a trainer from a checkpoint. `ppo_episodes` may extend the schedule; every
+    /// other setting comes from the checkpoint.
+    pub fn resume(path: &Path, ppo_episodes: Option<u64>) -> Result<Self, TrainError> {
+        let data = std::fs::read(path).map_err(|e| err(path, e))?;
+        let st = SafeTensors::deserialize(&data).map_err(|e| err(path, e))?;
+        let (_, header) = SafeTensors::read_metadata(&data).map_err(|e| err(path, e))?;
+        let json = header
+            .metadata()
+            .as_ref()
+            .and_then(|m| m.get(STATE_KEY))
+            .ok_or_else(|| err(path, "not an Argus trainer checkpoint (no state)"))?;
+        let state: State = serde_json::from_str(json).map_err(|e| err(path, e))?;
+        let mut ppo = state.ppo;
+        if let Some(n) = ppo_episodes {
+            ppo.episodes = n;
+        }
+        let mut t = Trainer::new(state.mission.clone(), ppo)?;
+        t.policy = read_net(&st, "policy", ACTIONS, path)?;
+        t.value = read_net(&st, "value", 1, path)?;
+        t.policy_opt.restore(
+            read_net(&st, "policy_adam_m", ACTIONS, path)?,
+            read_net(&st, "policy_adam_v", ACTIONS, path)?,
+            state.policy_adam_steps,
+        );
+        t.value_opt.restore(
+            read_net(&st, "value_adam_m", 1, path)?,
+            read_net(&st, "value_adam_v", 1, path)?,
+            state.value_adam_steps,
+        );
+        t.rng = state.rng;
+        t.episodes_done = state.episodes_done;
+        // Episode k of the run uses mission seed `seed + k`.
+        t.sim = VecMission::new(
+            MissionConfig {
+                seed: state.mission.seed.wrapping_add(state.episodes_done),
+                ..state.mission
+            },
+            t.ppo.envs,
+        )?;
+        Ok(t)
+    }
+}

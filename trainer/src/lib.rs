@@ -1,0 +1,591 @@
+//! PPO for the CMUOMMT policy, read like the paper's Algorithm 1 (spec §8, Table 1).
+//!
+//! One shared policy drives every UAV (centralized training, decentralized execution): each
+//! update collects `envs` whole episodes from the vectorized simulator, pools the transitions
+//! of all UAVs, computes returns bootstrapped with V(o_T) at the time limit, and optimises the
+//! clipped surrogate (policy) and the squared return error (value net) with Adam, over
+//! shuffled minibatches. The two nets train side by side on the two cores.
+
+pub mod checkpoint;
+pub mod net_policy;
+
+pub use net_policy::NetPolicyFactory;
+
+use argus_core::{Action, ActionSelection, MissionConfig, VecMission};
+use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// PPO hyperparameters. Defaults are the paper's Table 1 (and spec §8).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Training episodes in all.
+    pub episodes: u64,
+    /// Episodes collected per update (the paper updates after every episode).
+    pub envs: usize,
+    /// Discount factor.
+    pub gamma: f32,
+    /// Clip range epsilon of the surrogate.
+    pub clip: f32,
+    /// Adam learning rate of the policy.
+    pub lr_policy: f32,
+    /// Adam learning rate of the value net.
+    pub lr_value: f32,
+    /// Minibatch size.
+    pub minibatch: usize,
+    /// Passes over the collected batch for the policy (E_pi).
+    pub epochs_policy: u32,
+    /// Passes over the collected batch for the value net (E_V).
+    pub epochs_value: u32,
+    /// Entropy bonus coefficient (0 in the paper).
+    pub entropy: f32,
+    /// Normalise advantages per update to zero mean and unit variance (off in the paper).
+    pub normalize_advantages: bool,
+    /// Factor applied to every reward before computing returns (1 in the paper).
+    pub reward_scale: f32,
+    /// Seed of the trainer's own stream (initial weights, action sampling, shuffling).
+    pub seed: u64,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            episodes: 3000,
+            envs: 1,
+            gamma: 0.99,
+            clip: 0.1,
+            lr_policy: 5e-5,
+            lr_value: 1e-3,
+            minibatch: 64,
+            epochs_policy: 10,
+            epochs_value: 10,
+            entropy: 0.0,
+            normalize_advantages: false,
+            reward_scale: 1.0,
+            seed: 0,
+        }
+    }
+}
+
+/// A PPO setting outside its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("invalid PPO setting: `{field}` = {value}: {allowed}")]
+pub struct PpoConfigError {
+    /// The flag.
+    pub field: &'static str,
+    /// The value given.
+    pub value: String,
+    /// What is accepted.
+    pub allowed: &'static str,
+}
+
+impl PpoConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), PpoConfigError> {
+        let err = |field, value: String, allowed| {
+            Err(PpoConfigError {
+                field,
+                value,
+                allowed,
+            })
+        };
+        if self.envs == 0 {
+            return err("envs", self.envs.to_string(), "must be >= 1");
+        }
+        if !(0.0..=1.0).contains(&self.gamma) {
+            return err("gamma", self.gamma.to_string(), "must be in [0, 1]");
+        }
+        if !(self.clip > 0.0 && self.clip < 1.0) {
+            return err("clip", self.clip.to_string(), "must be in (0, 1)");
+        }
+        if !(self.lr_policy > 0.0 && self.lr_policy.is_finite()) {
+            return err("lr_policy", self.lr_policy.to_string(), "must be > 0");
+        }
+        if !(self.lr_value > 0.0 && self.lr_value.is_finite()) {
+            return err("lr_value", self.lr_value.to_string(), "must be > 0");
+        }
+        if self.minibatch == 0 {
+            return err("minibatch", self.minibatch.to_string(), "must be >= 1");
+        }
+        if !(self.entropy >= 0.0 && self.entropy.is_finite()) {
+            return err("entropy", self.entropy.to_string(), "must be >= 0");
+        }
+        if !(self.reward_scale > 0.0 && self.reward_scale.is_finite()) {
+            return err("reward_scale", self.reward_scale.to_string(), "must be > 0");
+        }
+        Ok(())
+    }
+}
+
+/// Why training could not start or go on.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// Bad mission configuration.
+    #[error(transparent)]
+    Mission(#[from] argus_core::ConfigError),
+    /// Bad PPO settings.
+    #[error(transparent)]
+    Ppo(#[from] PpoConfigError),
+    /// The network takes 4 x 21 x 21 crops.
+    #[error("the network takes 21 x 21 crops; `crop` = {0}")]
+    Crop(u32),
+    /// A checkpoint could not be read or written.
+    #[error("checkpoint {path}: {message}")]
+    Checkpoint {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// Figures of one update (one or more episodes).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UpdateStats {
+    /// Episodes finished so far.
+    pub episodes: u64,
+    /// Per-episode return averaged over UAVs, one value per episode of this update.
+    pub returns: Vec<f64>,
+    /// Mean clipped-surrogate loss over the policy minibatches.
+    pub policy_loss: f64,
+    /// Mean squared return error over the value minibatches.
+    pub value_loss: f64,
+    /// Mean approximate KL(old || new), `mean((r - 1) - ln r)`.
+    pub approx_kl: f64,
+    /// Fraction of samples whose ratio left `[1 - clip, 1 + clip]`.
+    pub clip_fraction: f64,
+    /// Mean policy entropy (nats).
+    pub entropy: f64,
+    /// Environment transitions (UAV-steps) collected per second of this update.
+    pub transitions_per_s: f64,
+    /// Sample-gradients (both nets) per second of the optimisation phase.
+    pub gradients_per_s: f64,
+    /// Mean evaluation figures of the episodes collected: eta, sigma, beta.
+    pub eta: f64,
+    /// See `eta`.
+    pub sigma: f64,
+    /// See `eta`.
+    pub beta: f64,
+}
+
+/// The trainer: both nets, their optimisers, the simulator and the trainer's stream.
+pub struct Trainer {
+    /// Mission every episode is drawn from (its seed is the first episode's seed).
+    pub mission: MissionConfig,
+    /// PPO settings.
+    pub ppo: PpoConfig,
+    /// The policy net (9 logits).
+    pub policy: Net,
+    /// The value net (1 output).
+    pub value: Net,
+    policy_opt: Adam,
+    value_opt: Adam,
+    rng: ChaCha8Rng,
+    sim: VecMission,
+    episodes_done: u64,
+    buf: Rollout,
+}
+
+/// Everything one update collects.
+#[derive(Default)]
+struct Rollout {
+    obs: Vec<f32>,
+    actions: Vec<u8>,
+    logp: Vec<f32>,
+    rewards: Vec<f32>,
+    values: Vec<f32>,
+    returns: Vec<f32>,
+    advantages: Vec<f32>,
+}
+
+/// One net's minibatch step, with scratch buffers of its own so the two nets can run in
+/// parallel.
+#[derive(Default)]
+struct Learner {
+    ws: Workspace,
+    obs: Vec<f32>,
+    d_out: Vec<f32>,
+    probs: Vec<f32>,
+}
+
+impl Trainer {
+    /// A fresh trainer.
+    pub fn new(mission: MissionConfig, ppo: PpoConfig) -> Result<Self, TrainError> {
+        mission.validate()?;
+        ppo.validate()?;
+        if mission.crop as usize * mission.crop as usize * 4 != IN_LEN {
+            return Err(TrainError::Crop(mission.crop));
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(ppo.seed);
+        let policy = Net::init(ACTIONS, &mut rng);
+        let value = Net::init(1, &mut rng);
+        let sim = VecMission::new(mission.clone(), ppo.envs)?;
+        Ok(Self {
+            policy_opt: Adam::new(ACTIONS, ppo.lr_policy),
+            value_opt: Adam::new(1, ppo.lr_value),
+            mission,
+            ppo,
+            policy,
+            value,
+            rng,
+            sim,
+            episodes_done: 0,
+            buf: Rollout::default(),
+        })
+    }
+
+    /// Episodes trained so far.
+    pub fn episodes_done(&self) -> u64 {
+        self.episodes_done
+    }
+
+    /// Whether the schedule is complete.
+    pub fn is_done(&self) -> bool {
+        self.episodes_done >= self.ppo.episodes
+    }
+
+    /// Collects `envs` episodes and optimises both nets on them (one pass of Algorithm 1's
+    /// outer loop).
+    pub fn update(&mut self) -> UpdateStats {
+        let started = Instant::now();
+        self.collect();
+        let collected = started.elapsed().as_secs_f64();
+        let n = self.buf.actions.len();
+        let mut stats = self.optimise();
+        let optimised = started.elapsed().as_secs_f64() - collected;
+        let m = self.mission.uavs as usize;
+        let steps = self.mission.steps as usize;
+        let envs = self.ppo.envs;
+        // Per-episode return averaged over UAVs (rewards are [step][env][uav]).
+        stats.returns = (0..envs)
+            .map(|e| {
+                let total: f64 = (0..steps)
+                    .flat_map(|t| (0..m).map(move |i| (t * envs + e) * m + i))
+                    .map(|k| f64::from(self.buf.rewards[k]))
+                    .sum();
+                total / m as f64
+            })
+            .collect();
+        let metrics = self.sim.reset();
+        let k = metrics.len() as f64;
+        stats.eta = metrics.iter().map(|x| x.eta).sum::<f64>() / k;
+        stats.sigma = metrics.iter().map(|x| x.sigma).sum::<f64>() / k;
+        stats.beta = metrics.iter().map(|x| x.beta).sum::<f64>() / k;
+        self.episodes_done += envs as u64;
+        stats.episodes = self.episodes_done;
+        stats.transitions_per_s = n as f64 / collected.max(1e-9);
+        let grads = n as f64 * f64::from(self.ppo.epochs_policy + self.ppo.epochs_value);
+        stats.gradients_per_s = grads / optimised.max(1e-9);
+        stats
+    }
+
+    /// Rolls out the current policy for one whole episode in every slot.
+    fn collect(&mut self) {
+        let b = self.sim.agents();
+        let steps = self.mission.steps as usize;
+        let buf = &mut self.buf;
+        buf.obs.resize((steps + 1) * b * IN_LEN, 0.0);
+        buf.actions.clear();
+        buf.logp.clear();
+        buf.rewards.resize(steps * b, 0.0);
+        let mut ws = Workspace::default();
+        let mut probs = vec![0.0; b * ACTIONS];
+        let mut actions = vec![Action::STAY; b];
+        for t in 0..steps {
+            let obs = &mut buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
+            self.sim.observe(obs);
+            self.policy.forward(obs, b, &mut ws);
+            softmax(ws.output(), ACTIONS, &mut probs);
+            for (i, p) in probs.chunks_exact(ACTIONS).enumerate() {
+                actions[i] = ActionSelection::Sample.choose(p, &mut self.rng);
+                let a = actions[i].index();
+                buf.actions.push(a as u8);
+                buf.logp.push(p[a].max(f32::MIN_POSITIVE).ln());
+            }
+            self.sim
+                .step(&actions, &mut buf.rewards[t * b..(t + 1) * b]);
+        }
+        self.sim
+            .observe(&mut buf.obs[steps * b * IN_LEN..(steps + 1) * b * IN_LEN]);
+        // V(o_t) for t = 0..=T, in chunks to bound the workspace.
+        buf.values.resize((steps + 1) * b, 0.0);
+        for (o, v) in buf
+            .obs
+            .chunks(1024 * IN_LEN)
+            .zip(buf.values.chunks_mut(1024))
+        {
+            self.value.forward(o, v.len(), &mut ws);
+            v.copy_from_slice(ws.output());
+        }
+        // R_t = r_{t+1} + gamma R_{t+1}, R_T = V(o_T); A_t = R_t - V(o_t).
+        let gamma = self.ppo.gamma;
+        buf.returns.resize(steps * b, 0.0);
+        buf.advantages.resize(steps * b, 0.0);
+        let mut next: Vec<f32> = buf.values[steps * b..].to_vec();
+        for t in (0..steps).rev() {
+            for (i, r_next) in next.iter_mut().enumerate() {
+                let k = t * b + i;
+                *r_next = self.ppo.reward_scale * buf.rewards[k] + gamma * *r_next;
+                buf.returns[k] = *r_next;
+                buf.advantages[k] = *r_next - buf.values[k];
+            }
+        }
+        if self.ppo.normalize_advantages {
+            let n = buf.advantages.len() as f32;
+            let mean = buf.advantages.iter().sum::<f32>() / n;
+            let var = buf
+                .advantages
+                .iter()
+                .map(|a| (a - mean) * (a - mean))
+                .sum::<f32>()
+                / n;
+            let sd = var.sqrt().max(1e-8);
+            for a in &mut buf.advantages {
+                *a = (*a - mean) / sd;
+            }
+        }
+    }
+
+    /// E_pi policy passes and E_V value passes over shuffled minibatches of the rollout.
+    fn optimise(&mut self) -> UpdateStats {
+        let n = self.buf.actions.len();
+        let mb = self.ppo.minibatch;
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut stats = UpdateStats::default();
+        let (mut pol_batches, mut val_batches) = (0usize, 0usize);
+        let mut pol = Learner::default();
+        let mut val = Learner::default();
+        let mut pol_grad = Net::zeros(ACTIONS);
+        let mut val_grad = Net::zeros(1);
+        let mut samples = 0usize;
+        let epochs = self.ppo.epochs_policy.max(self.ppo.epochs_value);
+        for epoch in 0..epochs {
+            order.shuffle(&mut self.rng);
+            for idx in order.chunks(mb) {
+                let do_pol = epoch < self.ppo.epochs_policy;
+                let do_val = epoch < self.ppo.epochs_value;
+                let buf = &self.buf;
+                let ppo = &self.ppo;
+                let (policy, policy_opt) = (&mut self.policy, &mut self.policy_opt);
+                let (value, value_opt) = (&mut self.value, &mut self.value_opt);
+                let (p, v) = rayon::join(
+                    || {
+                        do_pol.then(|| {
+                            pol.policy_step(policy, policy_opt, &mut pol_grad, buf, ppo, idx)
+                        })
+                    },
+                    || do_val.then(|| val.value_step(value, value_opt, &mut val_grad, buf, idx)),
+                );
+                if let Some(p) = p {
+                    stats.policy_loss += p.loss;
+                    stats.approx_kl += p.kl;
+                    stats.clip_fraction += p.clipped;
+                    stats.entropy += p.entropy;
+                    pol_batches += 1;
+                    samples += idx.len();
+                }
+                if let Some(v) = v {
+                    stats.value_loss += v;
+                    val_batches += 1;
+                }
+            }
+        }
+        let pb = pol_batches.max(1) as f64;
+        stats.policy_loss /= pb;
+        stats.approx_kl /= pb;
+        stats.clip_fraction /= samples.max(1) as f64;
+        stats.entropy /= pb;
+        stats.value_loss /= val_batches.max(1) as f64;
+        stats
+    }
+}
+
+/// One sample's share of the policy loss.
+struct Surrogate {
+    /// `-min(r A, clip(r) A) - c H`.
+    loss: f32,
+    /// pi(a|o) / pi_old(a|o).
+    ratio: f32,
+    /// H(pi(.|o)).
+    entropy: f32,
+}
+
+/// The clipped surrogate of one sample, `-min(r A, clip(r, 1-e, 1+e) A) - c H`, and its
+/// gradient with respect to the logits (written into `d_logits`), from the softmax `p`.
+fn surrogate(
+    p: &[f32],
+    action: usize,
+    advantage: f32,
+    logp_old: f32,
+    clip: f32,
+    entropy_coef: f32,
+    d_logits: &mut [f32],
+) -> Surrogate {
+    let ln = |q: f32| q.max(f32::MIN_POSITIVE).ln();
+    let ratio = (ln(p[action]) - logp_old).exp();
+    let surr1 = ratio * advantage;
+    let surr2 = ratio.clamp(1.0 - clip, 1.0 + clip) * advantage;
+    // d(-min)/d ln p_a: -r A where the unclipped term is the minimum, else 0.
+    let g = if surr1 <= surr2 { -surr1 } else { 0.0 };
+    let entropy = -p.iter().map(|&q| q * ln(q)).sum::<f32>();
+    for (i, (d, &pi)) in d_logits.iter_mut().zip(p).enumerate() {
+        let onehot = if i == action { 1.0 } else { 0.0 };
+        // d ln p_a / d logit_i = 1[i = a] - p_i;  d(-c H)/d logit_i = c p_i (ln p_i + H).
+        *d = g * (onehot - pi) + entropy_coef * pi * (ln(pi) + entropy);
+    }
+    Surrogate {
+        loss: -surr1.min(surr2) - entropy_coef * entropy,
+        ratio,
+        entropy,
+    }
+}
+
+/// Figures of one policy minibatch.
+struct PolicyStep {
+    loss: f64,
+    kl: f64,
+    /// Clipped samples (a count; normalised by the caller).
+    clipped: f64,
+    entropy: f64,
+}
+
+impl Learner {
+    fn gather(&mut self, buf: &Rollout, idx: &[usize]) {
+        self.obs.resize(idx.len() * IN_LEN, 0.0);
+        for (dst, &k) in self.obs.chunks_exact_mut(IN_LEN).zip(idx) {
+            dst.copy_from_slice(&buf.obs[k * IN_LEN..(k + 1) * IN_LEN]);
+        }
+    }
+
+    /// Clipped surrogate: L = -mean(min(r A, clip(r, 1-e, 1+e) A)) - c H.
+    fn policy_step(
+        &mut self,
+        net: &mut Net,
+        opt: &mut Adam,
+        grad: &mut Net,
+        buf: &Rollout,
+        ppo: &PpoConfig,
+        idx: &[usize],
+    ) -> PolicyStep {
+        self.gather(buf, idx);
+        let n = idx.len();
+        net.forward(&self.obs, n, &mut self.ws);
+        self.probs.resize(n * ACTIONS, 0.0);
+        softmax(self.ws.output(), ACTIONS, &mut self.probs);
+        self.d_out.resize(n * ACTIONS, 0.0);
+        let (lo, hi) = (1.0 - ppo.clip, 1.0 + ppo.clip);
+        let inv = 1.0 / n as f32;
+        let mut s = PolicyStep {
+            loss: 0.0,
+            kl: 0.0,
+            clipped: 0.0,
+            entropy: 0.0,
+        };
+        for (j, &k) in idx.iter().enumerate() {
+            let p = &self.probs[j * ACTIONS..(j + 1) * ACTIONS];
+            let d = &mut self.d_out[j * ACTIONS..(j + 1) * ACTIONS];
+            let o = surrogate(
+                p,
+                buf.actions[k] as usize,
+                buf.advantages[k],
+                buf.logp[k],
+                ppo.clip,
+                ppo.entropy,
+                d,
+            );
+            for di in d.iter_mut() {
+                *di *= inv;
+            }
+            s.loss += f64::from(o.loss);
+            s.kl += f64::from((o.ratio - 1.0) - o.ratio.ln());
+            s.clipped += f64::from(u8::from(o.ratio < lo || o.ratio > hi));
+            s.entropy += f64::from(o.entropy);
+        }
+        grad.fill_zero();
+        net.backward(&self.obs, &self.d_out, &mut self.ws, grad);
+        opt.step(net, grad);
+        let nf = n as f64;
+        PolicyStep {
+            loss: s.loss / nf,
+            kl: s.kl / nf,
+            clipped: s.clipped,
+            entropy: s.entropy / nf,
+        }
+    }
+
+    /// Value loss mean (R - V)^2; returns it.
+    fn value_step(
+        &mut self,
+        net: &mut Net,
+        opt: &mut Adam,
+        grad: &mut Net,
+        buf: &Rollout,
+        idx: &[usize],
+    ) -> f64 {
+        self.gather(buf, idx);
+        let n = idx.len();
+        net.forward(&self.obs, n, &mut self.ws);
+        self.d_out.resize(n, 0.0);
+        let mut loss = 0.0;
+        for (j, &k) in idx.iter().enumerate() {
+            let err = self.ws.output()[j] - buf.returns[k];
+            loss += f64::from(err * err);
+            self.d_out[j] = 2.0 * err / n as f32;
+        }
+        grad.fill_zero();
+        net.backward(&self.obs, &self.d_out, &mut self.ws, grad);
+        opt.step(net, grad);
+        loss / n as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn loss_at(logits: &[f32], a: usize, adv: f32, logp_old: f32, c: f32) -> f32 {
+        let mut p = vec![0.0; ACTIONS];
+        softmax(logits, ACTIONS, &mut p);
+        let mut d = vec![0.0; ACTIONS];
+        surrogate(&p, a, adv, logp_old, 0.1, c, &mut d).loss
+    }
+
+    #[test]
+    fn surrogate_gradient_matches_finite_differences() {
+        let logits = [0.3, -0.2, 0.5, 0.1, 0.0, -0.4, 0.2, 0.05, -0.1];
+        let mut p = vec![0.0; ACTIONS];
+        softmax(&logits, ACTIONS, &mut p);
+        // Inside the clip range (ratio near 1), and clipped on each side.
+        for (logp_old, adv, c) in [
+            (p[2].ln() + 0.02, 1.5f32, 0.0f32),
+            (p[2].ln() + 0.02, -0.7, 0.01),
+            (p[2].ln() - 0.5, 2.0, 0.0),
+            (p[2].ln() + 0.5, -2.0, 0.0),
+        ] {
+            let mut d = vec![0.0; ACTIONS];
+            surrogate(&p, 2, adv, logp_old, 0.1, c, &mut d);
+            for i in 0..ACTIONS {
+                let h = 1e-3;
+                let mut up = logits;
+                up[i] += h;
+                let mut down = logits;
+                down[i] -= h;
+                let num = (loss_at(&up, 2, adv, logp_old, c) - loss_at(&down, 2, adv, logp_old, c))
+                    / (2.0 * h);
+                assert!(
+                    (num - d[i]).abs() < 2e-3,
+                    "logit {i}: numeric {num} analytic {}",
+                    d[i]
+                );
+            }
+        }
+        // Clipped with a positive advantage above 1 + eps: no gradient.
+        let mut d = vec![0.0; ACTIONS];
+        surrogate(&p, 2, 2.0, p[2].ln() - 0.5, 0.1, 0.0, &mut d);
+        assert!(d.iter().all(|&x| x == 0.0));
+    }
+}

@@ -1,0 +1,105 @@
+//! The same seed gives the same training run, and a resumed run continues exactly.
+
+use argus_core::MissionConfig;
+use argus_trainer::{PpoConfig, Trainer};
+
+fn small() -> (MissionConfig, PpoConfig) {
+    let mission = MissionConfig {
+        grid_length: 15,
+        grid_width: 15,
+        uavs: 2,
+        targets: 3,
+        steps: 16,
+        seed: 40,
+        ..MissionConfig::default()
+    };
+    let ppo = PpoConfig {
+        episodes: 3,
+        minibatch: 16,
+        epochs_policy: 2,
+        epochs_value: 2,
+        seed: 9,
+        ..PpoConfig::default()
+    };
+    (mission, ppo)
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run() {
+    let (m, p) = small();
+    let mut a = Trainer::new(m.clone(), p.clone()).unwrap();
+    let mut b = Trainer::new(m, p.clone()).unwrap();
+    for _ in 0..2 {
+        let (sa, sb) = (a.update(), b.update());
+        assert_eq!(sa.returns, sb.returns);
+        assert_eq!(sa.policy_loss, sb.policy_loss);
+        assert_eq!(sa.value_loss, sb.value_loss);
+    }
+    assert_eq!(a.policy, b.policy);
+    assert_eq!(a.value, b.value);
+    let (m, _) = small();
+    let mut c = Trainer::new(m, PpoConfig { seed: 10, ..p }).unwrap();
+    c.update();
+    assert_ne!(a.policy, c.policy, "another trainer seed must differ");
+}
+
+#[test]
+fn training_moves_the_weights() {
+    let (m, p) = small();
+    let mut t = Trainer::new(m, p).unwrap();
+    let (p0, v0) = (t.policy.clone(), t.value.clone());
+    let s = t.update();
+    assert_ne!(t.policy, p0);
+    assert_ne!(t.value, v0);
+    assert!(s.value_loss.is_finite() && s.value_loss > 0.0);
+    assert!(
+        s.entropy > 2.0 && s.entropy <= (9f64).ln() + 1e-6,
+        "{}",
+        s.entropy
+    );
+}
+
+#[test]
+fn a_resumed_run_continues_exactly() {
+    let (m, p) = small();
+    let dir = std::env::temp_dir().join(format!("argus-resume-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("ck.safetensors");
+    let mut straight = Trainer::new(m.clone(), p.clone()).unwrap();
+    let mut first = Trainer::new(m, p).unwrap();
+    for _ in 0..2 {
+        straight.update();
+        first.update();
+    }
+    first.save(&path).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(&path, None).unwrap();
+    assert_eq!(resumed.episodes_done(), 2);
+    let a = straight.update();
+    let b = resumed.update();
+    assert_eq!(a.returns, b.returns);
+    assert_eq!(a.policy_loss, b.policy_loss);
+    assert_eq!(straight.policy, resumed.policy);
+    assert_eq!(straight.value, resumed.value);
+    assert!(resumed.is_done());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_settings_name_their_field() {
+    let (m, p) = small();
+    let e = Trainer::new(
+        m.clone(),
+        PpoConfig {
+            clip: 0.0,
+            ..p.clone()
+        },
+    )
+    .err()
+    .unwrap();
+    assert!(e.to_string().contains("`clip`"), "{e}");
+    let e = Trainer::new(MissionConfig { crop: 11, ..m }, p)
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("crop"), "{e}");
+}
