@@ -4,9 +4,11 @@
 //! argus eval  --policy pamts|onnx:PATH [--exec sample|greedy] --episodes 50 [--scenario FILE] [--set key=value ...] [--seed S] [--json]
 //! argus sweep --figure 7|8|9|10 [--policies a,b] [--episodes 50] [--out DIR] [scenario options]
 //! argus train [--episodes 3000] [PPO flags] [--out runs/train] [--resume]
+//! argus export [--run runs/train] [--out models/policy.onnx]
 //! ```
 
 mod eval;
+mod export;
 mod plot;
 mod policy;
 mod scenario;
@@ -31,6 +33,8 @@ enum Command {
     Sweep(sweep::SweepArgs),
     /// Train the policy with PPO (Algorithm 1) and write logs, curve and checkpoints.
     Train(Box<train::TrainArgs>),
+    /// Export a training run's policy as ONNX, evaluate it through ONNX Runtime, write metadata.
+    Export(export::ExportArgs),
 }
 
 fn main() {
@@ -39,6 +43,7 @@ fn main() {
         Command::Eval(args) => eval::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Export(args) => export::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

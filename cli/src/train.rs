@@ -26,16 +26,16 @@ pub struct TrainArgs {
     pub envs: usize,
     /// Discount factor gamma.
     #[arg(long, default_value_t = 0.99)]
-    pub gamma: f32,
+    pub gamma: f64,
     /// Surrogate clip range epsilon.
     #[arg(long, default_value_t = 0.1)]
-    pub clip: f32,
+    pub clip: f64,
     /// Policy learning rate.
     #[arg(long, default_value_t = 5e-5)]
-    pub lr_policy: f32,
+    pub lr_policy: f64,
     /// Value learning rate.
     #[arg(long, default_value_t = 1e-3)]
-    pub lr_value: f32,
+    pub lr_value: f64,
     /// Minibatch size.
     #[arg(long, default_value_t = 64)]
     pub minibatch: usize,
@@ -47,13 +47,13 @@ pub struct TrainArgs {
     pub epochs_value: u32,
     /// Entropy bonus coefficient.
     #[arg(long, default_value_t = 0.0)]
-    pub entropy: f32,
+    pub entropy: f64,
     /// Normalise advantages per update.
     #[arg(long)]
     pub normalize_advantages: bool,
     /// Factor applied to rewards before computing returns.
     #[arg(long, default_value_t = 1.0)]
-    pub reward_scale: f32,
+    pub reward_scale: f64,
     /// Seed of the trainer's stream (weights, sampling, shuffling).
     #[arg(long, default_value_t = 0)]
     pub train_seed: u64,
@@ -231,6 +231,21 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         mission.seed = mission.seed.wrapping_add(TRAIN_SEED_OFFSET);
         Trainer::new(mission, ppo_config(args))?
     };
+    if !args.resume {
+        let commit = std::process::Command::new("git")
+            .args(["rev-parse", "HEAD"])
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
+            .unwrap_or_else(|| "unknown".into());
+        let info =
+            serde_json::json!({ "commit": commit, "mission": trainer.mission, "ppo": trainer.ppo });
+        std::fs::write(
+            args.out.join("run.json"),
+            serde_json::to_string_pretty(&info)?,
+        )?;
+    }
     let mut rows = if args.resume {
         read_log(&log_path, trainer.episodes_done())?
     } else {

@@ -28,13 +28,13 @@ pub struct PpoConfig {
     /// Episodes collected per update (the paper updates after every episode).
     pub envs: usize,
     /// Discount factor.
-    pub gamma: f32,
+    pub gamma: f64,
     /// Clip range epsilon of the surrogate.
-    pub clip: f32,
+    pub clip: f64,
     /// Adam learning rate of the policy.
-    pub lr_policy: f32,
+    pub lr_policy: f64,
     /// Adam learning rate of the value net.
-    pub lr_value: f32,
+    pub lr_value: f64,
     /// Minibatch size.
     pub minibatch: usize,
     /// Passes over the collected batch for the policy (E_pi).
@@ -42,11 +42,11 @@ pub struct PpoConfig {
     /// Passes over the collected batch for the value net (E_V).
     pub epochs_value: u32,
     /// Entropy bonus coefficient (0 in the paper).
-    pub entropy: f32,
+    pub entropy: f64,
     /// Normalise advantages per update to zero mean and unit variance (off in the paper).
     pub normalize_advantages: bool,
     /// Factor applied to every reward before computing returns (1 in the paper).
-    pub reward_scale: f32,
+    pub reward_scale: f64,
     /// Seed of the trainer's own stream (initial weights, action sampling, shuffling).
     pub seed: u64,
 }
@@ -225,8 +225,8 @@ impl Trainer {
         let value = Net::init(1, &mut rng);
         let sim = VecMission::new(mission.clone(), ppo.envs)?;
         Ok(Self {
-            policy_opt: Adam::new(ACTIONS, ppo.lr_policy),
-            value_opt: Adam::new(1, ppo.lr_value),
+            policy_opt: Adam::new(ACTIONS, ppo.lr_policy as f32),
+            value_opt: Adam::new(1, ppo.lr_value as f32),
             mission,
             ppo,
             policy,
@@ -322,14 +322,15 @@ impl Trainer {
             v.copy_from_slice(ws.output());
         }
         // R_t = r_{t+1} + gamma R_{t+1}, R_T = V(o_T); A_t = R_t - V(o_t).
-        let gamma = self.ppo.gamma;
+        let gamma = self.ppo.gamma as f32;
+        let scale = self.ppo.reward_scale as f32;
         buf.returns.resize(steps * b, 0.0);
         buf.advantages.resize(steps * b, 0.0);
         let mut next: Vec<f32> = buf.values[steps * b..].to_vec();
         for t in (0..steps).rev() {
             for (i, r_next) in next.iter_mut().enumerate() {
                 let k = t * b + i;
-                *r_next = self.ppo.reward_scale * buf.rewards[k] + gamma * *r_next;
+                *r_next = scale * buf.rewards[k] + gamma * *r_next;
                 buf.returns[k] = *r_next;
                 buf.advantages[k] = *r_next - buf.values[k];
             }
@@ -477,7 +478,8 @@ impl Learner {
         self.probs.resize(n * ACTIONS, 0.0);
         softmax(self.ws.output(), ACTIONS, &mut self.probs);
         self.d_out.resize(n * ACTIONS, 0.0);
-        let (lo, hi) = (1.0 - ppo.clip, 1.0 + ppo.clip);
+        let clip = ppo.clip as f32;
+        let (lo, hi) = (1.0 - clip, 1.0 + clip);
         let inv = 1.0 / n as f32;
         let mut s = PolicyStep {
             loss: 0.0,
@@ -493,8 +495,8 @@ impl Learner {
                 buf.actions[k] as usize,
                 buf.advantages[k],
                 buf.logp[k],
-                ppo.clip,
-                ppo.entropy,
+                clip,
+                ppo.entropy as f32,
                 d,
             );
             for di in d.iter_mut() {

@@ -1,0 +1,106 @@
+//! `argus export`: a training checkpoint's policy as ONNX, evaluated through ONNX Runtime, with
+//! a metadata file beside it.
+
+use crate::policy::{Exec, PolicyArg};
+use anyhow::{Context, Result};
+use argus_core::{evaluate, MetricsSummary, MissionConfig};
+use argus_trainer::Trainer;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Options of `argus export`.
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// Training run folder (holds checkpoint.safetensors, log.csv and run.json).
+    #[arg(long, default_value = "runs/train")]
+    pub run: PathBuf,
+    /// Where to write the model; the metadata goes next to it as `<stem>.json`.
+    #[arg(long, default_value = "models/policy.onnx")]
+    pub out: PathBuf,
+    /// Episodes of the evaluation at the training scenario (seeds 0..).
+    #[arg(long, default_value_t = 50)]
+    pub eval_episodes: usize,
+}
+
+/// Total training wall time from log.csv: `wall_s` restarts at 0 in every resumed process.
+fn training_wall_s(log: &std::path::Path) -> Result<f64> {
+    let mut r =
+        csv::Reader::from_path(log).with_context(|| format!("reading {}", log.display()))?;
+    let mut total = 0.0;
+    let mut last = 0.0;
+    for row in r.deserialize::<crate::train::LogRow>() {
+        let w = row?.wall_s;
+        if w < last {
+            total += last;
+        }
+        last = w;
+    }
+    Ok(total + last)
+}
+
+/// Runs `argus export`.
+pub fn run(args: &ExportArgs) -> Result<()> {
+    let checkpoint = args.run.join("checkpoint.safetensors");
+    let trainer = Trainer::resume(&checkpoint, None)?;
+    let run_info: serde_json::Value = std::fs::read_to_string(args.run.join("run.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or(serde_json::Value::Null);
+    let commit = run_info["commit"].as_str().unwrap_or("unknown").to_owned();
+    let wall = training_wall_s(&args.run.join("log.csv"))?;
+    let episodes = trainer.episodes_done().to_string();
+    let train_seed = trainer.ppo.seed.to_string();
+    let mission_seed = trainer.mission.seed.to_string();
+    if let Some(dir) = args.out.parent() {
+        std::fs::create_dir_all(dir)?;
+    }
+    argus_onnx::write_policy(
+        &trainer.policy,
+        &args.out,
+        &[
+            ("argus.episodes", &episodes),
+            ("argus.train_seed", &train_seed),
+            ("argus.mission_seed", &mission_seed),
+            ("argus.commit", &commit),
+        ],
+    )?;
+    // Evaluate what was written, through ONNX Runtime: the same path uav_node will take.
+    let eval_config = MissionConfig {
+        seed: 0,
+        ..trainer.mission.clone()
+    };
+    let policy = PolicyArg::Onnx(args.out.clone()).load(Exec::Sample)?;
+    policy.check(&eval_config)?;
+    let summary = MetricsSummary::of(&evaluate(&eval_config, &policy, args.eval_episodes)?);
+    let meta = serde_json::json!({
+        "model": args.out,
+        "scenario": trainer.mission,
+        "ppo": trainer.ppo,
+        "episodes": trainer.episodes_done(),
+        "training_wall_s": wall,
+        "commit": commit,
+        "evaluation": {
+            "episodes": args.eval_episodes,
+            "seeds": format!("0..{}", args.eval_episodes),
+            "exec": "sample",
+            "eta": summary.eta,
+            "sigma": summary.sigma,
+            "beta": summary.beta,
+        },
+    });
+    let meta_path = args.out.with_extension("json");
+    std::fs::write(&meta_path, serde_json::to_string_pretty(&meta)? + "\n")?;
+    println!(
+        "wrote {} and {}: {} episodes, eta {:.4} +- {:.4}, sigma {:.4} +- {:.4}, beta {:.4} +- {:.4}",
+        args.out.display(),
+        meta_path.display(),
+        trainer.episodes_done(),
+        summary.eta.mean,
+        summary.eta.se,
+        summary.sigma.mean,
+        summary.sigma.se,
+        summary.beta.mean,
+        summary.beta.se
+    );
+    Ok(())
+}
