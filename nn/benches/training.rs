@@ -35,7 +35,7 @@ fn rust_ms_per_step(batch: usize, seconds: f64, runs: usize) -> f64 {
             }
         }
         grad.fill_zero();
-        net.backward(&obs, &d, &mut ws, &mut grad);
+        net.backward(&d, &mut ws, &mut grad);
         adam.step(net, &grad);
     };
     for _ in 0..20 {

@@ -10,12 +10,12 @@ fn main() {
         let mut g = Net::zeros(ACTIONS);
         let mut adam = Adam::new(ACTIONS, 1e-4);
         let mut net2 = net.clone();
-        let iters = if batch == 64 { 400 } else { 30 };
+        let iters = if batch == 64 { 1500 } else { 30 };
         let t = std::time::Instant::now();
         for _ in 0..iters {
             net2.forward(&obs, batch, &mut ws);
             g.fill_zero();
-            net2.backward(&obs, &d, &mut ws, &mut g);
+            net2.backward(&d, &mut ws, &mut g);
             adam.step(&mut net2, &g);
         }
         let dt = t.elapsed().as_secs_f64() / iters as f64;

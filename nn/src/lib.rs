@@ -162,7 +162,8 @@ impl Net {
             "obs must hold batch x 4 x 21 x 21"
         );
         ws.resize(batch, self.out);
-        conv_relu(&self.conv_w, &self.conv_b, obs, batch, &mut ws.conv);
+        im2col(obs, batch, &mut ws.patches);
+        conv_relu(&self.conv_w, &self.conv_b, &ws.patches, batch, &mut ws.conv);
         linear(
             &ws.conv,
             batch,
@@ -195,8 +196,8 @@ impl Net {
     }
 
     /// Adds to `grad` the gradient of the loss whose derivative with respect to the outputs
-    /// of the last [`Self::forward`] (same `obs`) is `d_out` (`batch * out`).
-    pub fn backward(&self, obs: &[f32], d_out: &[f32], ws: &mut Workspace, grad: &mut Net) {
+    /// of the last [`Self::forward`] (whose activations `ws` holds) is `d_out` (`batch * out`).
+    pub fn backward(&self, d_out: &[f32], ws: &mut Workspace, grad: &mut Net) {
         let batch = ws.batch;
         assert_eq!(d_out.len(), batch * self.out);
         // fc3
@@ -236,7 +237,13 @@ impl Net {
             Some(&mut ws.d_conv),
         );
         relu_backward(&ws.conv, &mut ws.d_conv);
-        conv_backward(obs, &ws.d_conv, batch, &mut grad.conv_w, &mut grad.conv_b);
+        conv_backward(
+            &ws.patches,
+            &ws.d_conv,
+            batch,
+            &mut grad.conv_w,
+            &mut grad.conv_b,
+        );
     }
 }
 
@@ -244,6 +251,7 @@ impl Net {
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     batch: usize,
+    patches: Vec<f32>,
     conv: Vec<f32>,
     h1: Vec<f32>,
     h2: Vec<f32>,
@@ -256,6 +264,7 @@ pub struct Workspace {
 impl Workspace {
     fn resize(&mut self, batch: usize, out: usize) {
         self.batch = batch;
+        self.patches.resize(batch * PATCH_ROWS * POSITIONS, 0.0);
         self.conv.resize(batch * FLAT, 0.0);
         self.h1.resize(batch * HIDDEN, 0.0);
         self.h2.resize(batch * HIDDEN, 0.0);
@@ -271,60 +280,97 @@ impl Workspace {
     }
 }
 
-fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
-    for (x, y) in obs
+/// Rows of one sample's patch matrix: row `(ic, kh, kw)` holds, for every output position
+/// `(h, w)`, the input value the kernel tap `(kh, kw)` of channel `ic` sees there.
+const PATCH_ROWS: usize = IN_CHANNELS * KERNEL * KERNEL;
+/// Output positions per channel.
+const POSITIONS: usize = CONV_SIDE * CONV_SIDE;
+
+/// Lays out every sample's `[PATCH_ROWS, POSITIONS]` patch matrix (im2col, transposed) so that
+/// the convolution is one small matrix product per sample.
+fn im2col(obs: &[f32], batch: usize, patches: &mut [f32]) {
+    for (x, p) in obs
         .chunks_exact(IN_LEN)
-        .zip(out.chunks_exact_mut(FLAT))
+        .zip(patches.chunks_exact_mut(PATCH_ROWS * POSITIONS))
         .take(batch)
     {
-        for oc in 0..CONV_CHANNELS {
-            let plane = &mut y[oc * CONV_SIDE * CONV_SIDE..(oc + 1) * CONV_SIDE * CONV_SIDE];
-            plane.fill(b[oc]);
-            for ic in 0..IN_CHANNELS {
-                let xin = &x[ic * IN_SIDE * IN_SIDE..(ic + 1) * IN_SIDE * IN_SIDE];
-                for kh in 0..KERNEL {
-                    for kw in 0..KERNEL {
-                        let wv = w[((oc * IN_CHANNELS + ic) * KERNEL + kh) * KERNEL + kw];
-                        for h in 0..CONV_SIDE {
-                            let src =
-                                &xin[(h + kh) * IN_SIDE + kw..(h + kh) * IN_SIDE + kw + CONV_SIDE];
-                            let dst = &mut plane[h * CONV_SIDE..(h + 1) * CONV_SIDE];
-                            for (d, s) in dst.iter_mut().zip(src) {
-                                *d += wv * s;
-                            }
-                        }
+        for ic in 0..IN_CHANNELS {
+            for kh in 0..KERNEL {
+                for kw in 0..KERNEL {
+                    let row = (ic * KERNEL + kh) * KERNEL + kw;
+                    let dst = &mut p[row * POSITIONS..(row + 1) * POSITIONS];
+                    for h in 0..CONV_SIDE {
+                        let src = ic * IN_SIDE * IN_SIDE + (h + kh) * IN_SIDE + kw;
+                        dst[h * CONV_SIDE..(h + 1) * CONV_SIDE]
+                            .copy_from_slice(&x[src..src + CONV_SIDE]);
                     }
                 }
             }
-            relu(plane);
         }
     }
 }
 
-fn conv_backward(obs: &[f32], d_y: &[f32], batch: usize, d_w: &mut [f32], d_b: &mut [f32]) {
-    for (x, dy) in obs
-        .chunks_exact(IN_LEN)
+/// `y_b = relu(W [4, 16] . P_b [16, 400] + b)` per sample, in NCHW order.
+fn conv_relu(w: &[f32], b: &[f32], patches: &[f32], batch: usize, out: &mut [f32]) {
+    for (p, y) in patches
+        .chunks_exact(PATCH_ROWS * POSITIONS)
+        .zip(out.chunks_exact_mut(FLAT))
+        .take(batch)
+    {
+        for (oc, plane) in y.chunks_exact_mut(POSITIONS).enumerate() {
+            plane.fill(b[oc]);
+        }
+        // SAFETY: w is 4 x 16, p is 16 x 400 and y is 4 x 400, all row-major.
+        unsafe {
+            matrixmultiply::sgemm(
+                CONV_CHANNELS,
+                PATCH_ROWS,
+                POSITIONS,
+                1.0,
+                w.as_ptr(),
+                PATCH_ROWS as isize,
+                1,
+                p.as_ptr(),
+                POSITIONS as isize,
+                1,
+                1.0,
+                y.as_mut_ptr(),
+                POSITIONS as isize,
+                1,
+            );
+        }
+        relu(y);
+    }
+}
+
+/// `d_W += sum_b dY_b [4, 400] . P_b^T [400, 16]`, `d_b += sum over positions`.
+fn conv_backward(patches: &[f32], d_y: &[f32], batch: usize, d_w: &mut [f32], d_b: &mut [f32]) {
+    for (p, dy) in patches
+        .chunks_exact(PATCH_ROWS * POSITIONS)
         .zip(d_y.chunks_exact(FLAT))
         .take(batch)
     {
-        for oc in 0..CONV_CHANNELS {
-            let plane = &dy[oc * CONV_SIDE * CONV_SIDE..(oc + 1) * CONV_SIDE * CONV_SIDE];
-            d_b[oc] += plane.iter().sum::<f32>();
-            for ic in 0..IN_CHANNELS {
-                let xin = &x[ic * IN_SIDE * IN_SIDE..(ic + 1) * IN_SIDE * IN_SIDE];
-                for kh in 0..KERNEL {
-                    for kw in 0..KERNEL {
-                        let mut acc = 0.0f32;
-                        for h in 0..CONV_SIDE {
-                            let src =
-                                &xin[(h + kh) * IN_SIDE + kw..(h + kh) * IN_SIDE + kw + CONV_SIDE];
-                            let g = &plane[h * CONV_SIDE..(h + 1) * CONV_SIDE];
-                            acc += g.iter().zip(src).map(|(a, b)| a * b).sum::<f32>();
-                        }
-                        d_w[((oc * IN_CHANNELS + ic) * KERNEL + kh) * KERNEL + kw] += acc;
-                    }
-                }
-            }
+        for (db, plane) in d_b.iter_mut().zip(dy.chunks_exact(POSITIONS)) {
+            *db += plane.iter().sum::<f32>();
+        }
+        // SAFETY: dy is 4 x 400, p is 16 x 400 (read transposed) and d_w is 4 x 16.
+        unsafe {
+            matrixmultiply::sgemm(
+                CONV_CHANNELS,
+                POSITIONS,
+                PATCH_ROWS,
+                1.0,
+                dy.as_ptr(),
+                POSITIONS as isize,
+                1,
+                p.as_ptr(),
+                1,
+                POSITIONS as isize,
+                1.0,
+                d_w.as_mut_ptr(),
+                PATCH_ROWS as isize,
+                1,
+            );
         }
     }
 }
@@ -338,9 +384,7 @@ fn relu(v: &mut [f32]) {
 /// Zeroes the gradient where the (post-ReLU) activation is zero.
 fn relu_backward(activation: &[f32], grad: &mut [f32]) {
     for (g, &a) in grad.iter_mut().zip(activation) {
-        if a <= 0.0 {
-            *g = 0.0;
-        }
+        *g = if a > 0.0 { *g } else { 0.0 };
     }
 }
 
@@ -522,12 +566,12 @@ impl Adam {
             .zip(self.m.tensors_mut())
             .zip(self.v.tensors_mut())
         {
-            for i in 0..p.len() {
+            for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
                 // Moments of parameters whose gradient stays 0 (dead ReLU units) decay towards
                 // subnormal floats, which are ~100x slower on x86: flush them to zero.
-                m[i] = flush(b1 * m[i] + (1.0 - b1) * g[i]);
-                v[i] = flush(b2 * v[i] + (1.0 - b2) * g[i] * g[i]);
-                p[i] -= step * m[i] / (v[i].sqrt() / c2_sqrt + self.eps);
+                *m = flush(b1 * *m + (1.0 - b1) * g);
+                *v = flush(b2 * *v + (1.0 - b2) * g * g);
+                *p -= step * *m / (v.sqrt() / c2_sqrt + self.eps);
             }
         }
     }
@@ -569,7 +613,7 @@ mod tests {
             let mut ws = Workspace::default();
             net.forward(&obs, batch, &mut ws);
             let mut grad = Net::zeros(out);
-            net.backward(&obs, &coef, &mut ws, &mut grad);
+            net.backward(&coef, &mut ws, &mut grad);
             // Probe a few parameters of every tensor.
             for ti in 0..8 {
                 let len = net.tensors()[ti].len();
