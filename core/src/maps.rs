@@ -68,7 +68,8 @@ impl StampGrid {
     }
 
     /// Marks every cell of the footprint around `centre` as observed at step `t`, calling
-    /// `touched(x, y_lo, y_hi)` for each run.
+    /// `touched(x, y_lo, y_hi)` for each run. No stamp may be later than `t + 1` (checked in
+    /// debug builds).
     pub fn observe(
         &mut self,
         footprint: &Footprint,
@@ -80,12 +81,13 @@ impl StampGrid {
         let w = self.grid.width as usize;
         for (x, lo, hi) in footprint.runs(self.grid, centre) {
             let row = x as usize * w;
-            for s in &mut self.seen[row + lo as usize..row + hi as usize] {
-                if *s < v {
-                    self.step_sum += u64::from(v - 1) - u64::from(s.saturating_sub(1));
-                    *s = v;
-                }
-            }
+            let run = &mut self.seen[row + lo as usize..row + hi as usize];
+            // Every stored stamp is at most t + 1 (nothing is known from the future), so the
+            // max with `v` is `v` and the sum changes by `v - 1` less the old values.
+            debug_assert!(run.iter().all(|&s| s <= v), "a stamp from the future");
+            let old: u64 = run.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
+            run.fill(v);
+            self.step_sum += run.len() as u64 * u64::from(v - 1) - old;
             touched(x, lo, hi);
         }
     }
@@ -278,6 +280,38 @@ impl SightingTable {
         })
     }
 
+    /// Calls `f` with every sighting live at step `t` in the rows changed after version
+    /// `since` (0: every live row), newest step first. The internal-iteration form of
+    /// [`Self::live`] for hot paths: no per-row division, no nested iterator adapters.
+    #[inline]
+    pub fn for_each_changed(&self, since: u32, t: u32, mut f: impl FnMut(Sighting)) {
+        let rows = self.window.min(t + 1);
+        let mut r = (t % self.window) as usize;
+        for age in 0..rows {
+            let step = t - age;
+            if self.row_step[r] == step + 1 && self.row_version[r] > since {
+                let words = &self.occupied[r * self.words..(r + 1) * self.words];
+                for (w, &bits) in words.iter().enumerate() {
+                    let mut bits = bits;
+                    while bits != 0 {
+                        let id = w * 64 + bits.trailing_zeros() as usize;
+                        bits &= bits - 1;
+                        f(Sighting {
+                            id: id as u16,
+                            step,
+                            cell: self.cells[r * self.ids + id],
+                        });
+                    }
+                }
+            }
+            r = if r == 0 {
+                self.window as usize - 1
+            } else {
+                r - 1
+            };
+        }
+    }
+
     /// The sightings still inside the window at step `t` (age `t - step < window`), newest
     /// step first.
     pub fn live(&self, t: u32) -> impl Iterator<Item = Sighting> + '_ {
@@ -356,6 +390,14 @@ pub enum DeltaError {
         /// The delta's step.
         step: u32,
     },
+    /// A delta from a step the receiver has not reached.
+    #[error("delta of step {step} received at step {now}")]
+    Future {
+        /// The delta's step.
+        step: u32,
+        /// The receiver's step.
+        now: u32,
+    },
     /// A sender id that is not one of the mission's UAVs.
     #[error("sender {id} is not a UAV of this mission (0..{uavs})")]
     Sender {
@@ -413,15 +455,19 @@ impl MapDelta {
     }
 }
 
-/// Checks a delta against a tiling and the numbers of UAV and target ids: array shapes, tile
-/// ids, stamps no later than the delta's step, sightings with known ids, on-grid cells and no
-/// later than the delta's step.
+/// Checks a delta against a tiling, the numbers of UAV and target ids and the receiver's step
+/// `now`: no step after `now`, array shapes, tile ids, stamps no later than the delta's step,
+/// sightings with known ids, on-grid cells and no later than the delta's step.
 pub fn check_delta(
     d: &MapDelta,
     layout: TileLayout,
     uav_ids: usize,
     target_ids: usize,
+    now: u32,
 ) -> Result<(), DeltaError> {
+    if d.step > now {
+        return Err(DeltaError::Future { step: d.step, now });
+    }
     let n = d.tile_ids.len();
     if d.tile_versions.len() != n || d.stamps.len() != n * TILE_CELLS {
         return Err(DeltaError::Shape {
@@ -540,20 +586,21 @@ impl Knowledge {
                     .gather(id, self.cells.raw(), &mut out.stamps[start..]);
             }
         }
-        out.uav_sightings.extend(self.uavs.changed_since(since, t));
-        out.target_sightings
-            .extend(self.targets.changed_since(since, t));
+        self.uavs
+            .for_each_changed(since, t, |s| out.uav_sightings.push(s));
+        self.targets
+            .for_each_changed(since, t, |s| out.target_sightings.push(s));
     }
 
-    /// Checks that a delta fits these maps: shapes, tile ids, stamps, sighting ids and cells.
-    pub fn check(&self, d: &MapDelta) -> Result<(), DeltaError> {
-        check_delta(d, self.layout, self.uavs.ids(), self.targets.ids())
+    /// Checks that a delta fits these maps at step `now` (see [`check_delta`]).
+    pub fn check(&self, d: &MapDelta, now: u32) -> Result<(), DeltaError> {
+        check_delta(d, self.layout, self.uavs.ids(), self.targets.ids(), now)
     }
 
     /// Merges a peer's delta at step `t` (element-wise max). The delta is checked first and
     /// refused whole if it does not fit.
     pub fn merge(&mut self, d: &MapDelta, t: u32) -> Result<(), DeltaError> {
-        self.check(d)?;
+        self.check(d, t)?;
         self.merge_trusted(d, t);
         Ok(())
     }
@@ -658,27 +705,42 @@ impl Knowledge {
             r2[..lo].fill(1.0);
             r2[hi..].fill(1.0);
             let src = x as usize * grid.width as usize + (y0 + lo as i32) as usize;
-            for (o, &s) in r2[lo..hi].iter_mut().zip(&raw[src..src + (hi - lo)]) {
-                *o = f32::from(s.saturating_sub(1)) * inv_t;
-            }
+            stamps_to_fractions(&raw[src..src + (hi - lo)], inv_t, &mut r2[lo..hi]);
         }
         o1[(half * c + half) as usize] = 1.0;
         let index = |cell: Cell| {
             let (k, l) = (cell.x - centre.x + half, cell.y - centre.y + half);
             (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
         };
-        for s in self.uavs.live(t) {
+        self.uavs.for_each_changed(0, t, |s| {
             if s.id != own {
                 if let Some(i) = index(s.cell) {
                     o3[i] = o3[i].max(decayed(t, s.step, p.uav_decay));
                 }
             }
-        }
-        for s in self.targets.live(t) {
+        });
+        self.targets.for_each_changed(0, t, |s| {
             if let Some(i) = index(s.cell) {
                 o4[i] = o4[i].max(decayed(t, s.step, p.target_decay));
             }
+        });
+    }
+}
+
+/// `out[i] = (raw[i] - 1) / t` (0 for never-observed cells), eight lanes at a time.
+#[inline]
+fn stamps_to_fractions(raw: &[u16], inv_t: f32, out: &mut [f32]) {
+    let mut o = out.chunks_exact_mut(8);
+    let mut r = raw.chunks_exact(8);
+    for (o, r) in (&mut o).zip(&mut r) {
+        let r: &[u16; 8] = r.try_into().expect("8 lanes");
+        let o: &mut [f32; 8] = o.try_into().expect("8 lanes");
+        for i in 0..8 {
+            o[i] = f32::from(r[i].saturating_sub(1)) * inv_t;
         }
+    }
+    for (o, &r) in o.into_remainder().iter_mut().zip(r.remainder()) {
+        *o = f32::from(r.saturating_sub(1)) * inv_t;
     }
 }
 

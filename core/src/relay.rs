@@ -54,16 +54,22 @@ impl Relay {
         }
     }
 
-    /// Takes in a UAV's published delta (tiles newer than the mirror's replace them, sightings
-    /// are recorded). A delta that does not fit is refused whole.
-    pub fn accept(&mut self, d: &MapDelta) -> Result<(), DeltaError> {
+    /// Takes in a UAV's published delta at step `now` (tiles newer than the mirror's replace
+    /// them, sightings are recorded). A delta that does not fit is refused whole.
+    pub fn accept(&mut self, d: &MapDelta, now: u32) -> Result<(), DeltaError> {
         if d.from as usize >= self.uavs {
             return Err(DeltaError::Sender {
                 id: d.from,
                 uavs: self.uavs,
             });
         }
-        check_delta(d, self.layout, self.uavs, self.targets)?;
+        check_delta(d, self.layout, self.uavs, self.targets, now)?;
+        self.accept_trusted(d);
+        Ok(())
+    }
+
+    /// [`Self::accept`] for a delta known to fit (an in-process agent's own output).
+    pub fn accept_trusted(&mut self, d: &MapDelta) {
         let m = &mut self.mirrors[d.from as usize];
         for (i, (&id, &v)) in d.tile_ids.iter().zip(&d.tile_versions).enumerate() {
             let id = id as usize;
@@ -80,7 +86,6 @@ impl Relay {
         for &s in &d.target_sightings {
             m.targets.record(s, d.version);
         }
-        Ok(())
     }
 
     /// Writes into `out` what `receiver` has not yet received of `sender`'s mirror, and
@@ -101,10 +106,10 @@ impl Relay {
             }
         }
         self.tiles_relayed += out.tile_ids.len() as u64;
-        out.uav_sightings
-            .extend(m.uavs.changed_since(*done, m.step));
-        out.target_sightings
-            .extend(m.targets.changed_since(*done, m.step));
+        m.uavs
+            .for_each_changed(*done, m.step, |s| out.uav_sightings.push(s));
+        m.targets
+            .for_each_changed(*done, m.step, |s| out.target_sightings.push(s));
         *done = (*done).max(m.version);
     }
 

@@ -112,9 +112,9 @@ impl Mission {
             self.world.sensing(i, &mut self.sensing);
             self.agents[i].sense(&self.sensing);
             self.agents[i].publish(&mut self.delta);
-            self.relay
-                .accept(&self.delta)
-                .expect("an agent's own delta fits the relay");
+            // An agent's own delta fits by construction; deltas from a network go through
+            // the checked `Relay::accept`.
+            self.relay.accept_trusted(&self.delta);
         }
         for &r in &self.order {
             for &s in &self.order {

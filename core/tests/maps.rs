@@ -187,8 +187,12 @@ fn hostile_deltas_are_refused_whole() {
         cell: Cell::new(0, 0),
     });
     assert!(k.merge(&d, 5).is_err(), "unknown target");
-    assert_eq!(k, before, "nothing applied");
     d.target_sightings.clear();
+    assert!(
+        k.merge(&d, 4).is_err(),
+        "a delta from a step the receiver has not reached"
+    );
+    assert_eq!(k, before, "nothing applied");
     k.merge(&d, 5).unwrap();
     assert_eq!(k.cells().last_seen(Cell::new(0, 0)), Some(2));
 }
@@ -204,4 +208,25 @@ fn history_term_counts_each_cell_once_by_its_newest_sighting() {
     assert!((k.target_value_sum_clipped(6, 8) - expect).abs() < 1e-6);
     k.record_target(3, Cell::new(2, 2), 6);
     assert_eq!(k.target_value_sum_clipped(6, 8), 1.0);
+}
+
+#[test]
+fn the_relay_refuses_foreign_and_future_deltas() {
+    use argus_core::relay::Relay;
+    let mut relay = Relay::new(GRID, UAVS, TARGETS, WINDOW);
+    let mut k = Knowledge::new(GRID, UAVS, TARGETS, WINDOW);
+    k.observe_fov(&Footprint::new(FovShape::Disc, 2.0), Cell::new(4, 4), 3);
+    let mut d = MapDelta::default();
+    k.delta_since(1, 0, 3, &mut d);
+    assert!(relay.accept(&d, 2).is_err(), "step 3 is in the future at step 2");
+    let mut foreign = d.clone();
+    foreign.from = UAVS as u16;
+    assert!(relay.accept(&foreign, 3).is_err(), "unknown sender");
+    relay.accept(&d, 3).unwrap();
+    // Receiver 0 gets sender 1's tiles once, then nothing new.
+    let mut out = MapDelta::default();
+    relay.deliver(0, 1, &mut out);
+    assert_eq!(out.tile_ids, d.tile_ids);
+    relay.deliver(0, 1, &mut out);
+    assert!(out.tile_ids.is_empty(), "already delivered");
 }
