@@ -133,10 +133,54 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     write_csv(&csv_path, &rows)?;
     println!("wrote {}", csv_path.display());
     let names: Vec<String> = names.iter().map(PolicyArg::name).collect();
+    let md_path = out.join(format!("fig{}.md", fig.number));
+    std::fs::write(&md_path, markdown(fig, &names, &rows))
+        .with_context(|| format!("cannot write {}", md_path.display()))?;
+    println!("wrote {}", md_path.display());
     for path in write_plots(fig, &names, &rows, &out)? {
         println!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// One Markdown table per metric: a row per policy, a column per swept value, `mean ± se`.
+fn markdown(fig: &Figure, policies: &[String], rows: &[Row]) -> String {
+    type Pick = fn(&Row) -> (f64, f64);
+    let metrics: [(&str, Pick); 3] = [
+        ("eta", |r| (r.eta, r.eta_se)),
+        ("sigma", |r| (r.sigma, r.sigma_se)),
+        ("beta", |r| (r.beta, r.beta_se)),
+    ];
+    let mut md = String::new();
+    for (name, pick) in metrics {
+        md += &format!("{name} | ");
+        md += &fig
+            .values
+            .iter()
+            .map(|v| format!("{} = {v}", fig.parameter))
+            .collect::<Vec<_>>()
+            .join(" | ");
+        md += "\n";
+        md += &vec!["---"; fig.values.len() + 1].join("|");
+        md += "\n";
+        for p in policies {
+            md += p;
+            for v in fig.values {
+                let cell = rows
+                    .iter()
+                    .find(|r| &r.policy == p && r.value == *v)
+                    .map(|r| {
+                        let (m, se) = pick(r);
+                        format!("{m:.3} ± {se:.3}")
+                    })
+                    .unwrap_or_default();
+                md += &format!(" | {cell}");
+            }
+            md += "\n";
+        }
+        md += "\n";
+    }
+    md
 }
 
 fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {

@@ -172,6 +172,10 @@ fn sweep_writes_csv_and_plots() {
         let png = std::fs::read(out.join(format!("fig10_{m}.png"))).expect("png written");
         assert!(png.starts_with(b"\x89PNG"), "fig10_{m}.png is not a PNG");
     }
+    let md = std::fs::read_to_string(out.join("fig10.md")).expect("fig10.md");
+    assert!(md.contains("eta | comm_range = 0 |"), "{md}");
+    // 3 tables x (header + rule + 2 policies).
+    assert_eq!(md.lines().filter(|l| l.contains('|')).count(), 12, "{md}");
 }
 
 #[test]

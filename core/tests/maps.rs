@@ -218,7 +218,10 @@ fn the_relay_refuses_foreign_and_future_deltas() {
     k.observe_fov(&Footprint::new(FovShape::Disc, 2.0), Cell::new(4, 4), 3);
     let mut d = MapDelta::default();
     k.delta_since(1, 0, 3, &mut d);
-    assert!(relay.accept(&d, 2).is_err(), "step 3 is in the future at step 2");
+    assert!(
+        relay.accept(&d, 2).is_err(),
+        "step 3 is in the future at step 2"
+    );
     let mut foreign = d.clone();
     foreign.from = UAVS as u16;
     assert!(relay.accept(&foreign, 3).is_err(), "unknown sender");
