@@ -14,6 +14,9 @@ pub struct ExportArgs {
     /// Training run folder (holds checkpoint.safetensors, log.csv and run.json).
     #[arg(long, default_value = "runs/train")]
     pub run: PathBuf,
+    /// Checkpoint to export [default: RUN/checkpoint.safetensors, the latest].
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
     /// Where to write the model; the metadata goes next to it as `<stem>.json`.
     #[arg(long, default_value = "models/policy.onnx")]
     pub out: PathBuf,
@@ -22,32 +25,39 @@ pub struct ExportArgs {
     pub eval_episodes: usize,
 }
 
-/// Total training wall time from log.csv: `wall_s` restarts at 0 in every resumed process.
-fn training_wall_s(log: &std::path::Path) -> Result<f64> {
+/// Training wall time up to `episodes` from log.csv: `wall_s` restarts at 0 in every resumed
+/// process.
+fn training_wall_s(log: &std::path::Path, episodes: u64) -> Result<f64> {
     let mut r =
         csv::Reader::from_path(log).with_context(|| format!("reading {}", log.display()))?;
     let mut total = 0.0;
     let mut last = 0.0;
     for row in r.deserialize::<crate::train::LogRow>() {
-        let w = row?.wall_s;
-        if w < last {
+        let row = row?;
+        if row.episodes > episodes {
+            break;
+        }
+        if row.wall_s < last {
             total += last;
         }
-        last = w;
+        last = row.wall_s;
     }
     Ok(total + last)
 }
 
 /// Runs `argus export`.
 pub fn run(args: &ExportArgs) -> Result<()> {
-    let checkpoint = args.run.join("checkpoint.safetensors");
+    let checkpoint = args
+        .checkpoint
+        .clone()
+        .unwrap_or_else(|| args.run.join("checkpoint.safetensors"));
     let trainer = Trainer::resume(&checkpoint, None)?;
     let run_info: serde_json::Value = std::fs::read_to_string(args.run.join("run.json"))
         .ok()
         .and_then(|s| serde_json::from_str(&s).ok())
         .unwrap_or(serde_json::Value::Null);
     let commit = run_info["commit"].as_str().unwrap_or("unknown").to_owned();
-    let wall = training_wall_s(&args.run.join("log.csv"))?;
+    let wall = training_wall_s(&args.run.join("log.csv"), trainer.episodes_done())?;
     let episodes = trainer.episodes_done().to_string();
     let train_seed = trainer.ppo.seed.to_string();
     let mission_seed = trainer.mission.seed.to_string();
@@ -91,16 +101,10 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let meta_path = args.out.with_extension("json");
     std::fs::write(&meta_path, serde_json::to_string_pretty(&meta)? + "\n")?;
     println!(
-        "wrote {} and {}: {} episodes, eta {:.4} +- {:.4}, sigma {:.4} +- {:.4}, beta {:.4} +- {:.4}",
+        "wrote {} and {}: {} episodes, {summary}",
         args.out.display(),
         meta_path.display(),
         trainer.episodes_done(),
-        summary.eta.mean,
-        summary.eta.se,
-        summary.sigma.mean,
-        summary.sigma.se,
-        summary.beta.mean,
-        summary.beta.se
     );
     Ok(())
 }

@@ -183,7 +183,8 @@ fn markdown(fig: &Figure, policies: &[String], rows: &[Row]) -> String {
     md
 }
 
-fn write_csv(path: &Path, rows: &[Row]) -> Result<()> {
+/// Writes `rows` as a CSV file with a header.
+pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
     let mut w =
         csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
     for row in rows {

@@ -60,7 +60,8 @@ pub struct TrainArgs {
     /// Log (stdout and log.csv) every this many episodes.
     #[arg(long, default_value_t = 100)]
     pub log_every: u64,
-    /// Write a checkpoint every this many episodes (a multiple of --log-every).
+    /// Write a checkpoint every this many episodes (a multiple of --log-every); each one is also
+    /// kept as checkpoint-EPISODES.safetensors.
     #[arg(long, default_value_t = 100)]
     pub checkpoint_every: u64,
     /// Run folder: log.csv, curve.png, checkpoint.safetensors, policy weights.
@@ -170,16 +171,6 @@ fn read_log(path: &Path, upto: u64) -> Result<Vec<LogRow>> {
         .collect())
 }
 
-fn write_log(path: &Path, rows: &[LogRow]) -> Result<()> {
-    let mut w =
-        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    for row in rows {
-        w.serialize(row)?;
-    }
-    w.flush()?;
-    Ok(())
-}
-
 fn plot_curve(path: &Path, rows: &[LogRow]) -> Result<()> {
     let series = [Series {
         name: "return (mean +- std over the window)".into(),
@@ -285,12 +276,16 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 bar.println(line);
             }
             rows.push(row);
-            write_log(&log_path, &rows)?;
+            crate::sweep::write_csv(&log_path, &rows)?;
             plot_curve(&args.out.join("curve.png"), &rows)?;
             next_log += args.log_every;
         }
         if done >= next_checkpoint || trainer.is_done() {
             trainer.save(&checkpoint)?;
+            // Keep every checkpoint, so that any point of the curve can be exported.
+            let snapshot = args.out.join(format!("checkpoint-{done}.safetensors"));
+            std::fs::copy(&checkpoint, &snapshot)
+                .with_context(|| format!("cannot write {}", snapshot.display()))?;
             next_checkpoint += args.checkpoint_every;
         }
     }
@@ -306,16 +301,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     };
     let summary = MetricsSummary::of(&evaluate(&eval_cfg, &factory, args.eval_episodes)?);
     println!(
-        "trained {} episodes in {:.0} s; evaluation over {} episodes (seeds 0..): eta {:.4} +- {:.4}, sigma {:.4} +- {:.4}, beta {:.4} +- {:.4}",
+        "trained {} episodes in {wall:.0} s; evaluation over {} episodes (seeds 0..): {summary}",
         trainer.episodes_done(),
-        wall,
         summary.episodes,
-        summary.eta.mean,
-        summary.eta.se,
-        summary.sigma.mean,
-        summary.sigma.se,
-        summary.beta.mean,
-        summary.beta.se
     );
     let report = serde_json::json!({
         "episodes": trainer.episodes_done(),

@@ -151,17 +151,7 @@ mod naive {
     const T_U: f32 = 5.0;
     const T_T: f32 = 8.0;
     const CROP: i32 = 21;
-    const MOVES: [(i32, i32); 9] = [
-        (0, 0),
-        (-1, -1),
-        (-1, 0),
-        (-1, 1),
-        (0, -1),
-        (0, 1),
-        (1, -1),
-        (1, 0),
-        (1, 1),
-    ];
+    use argus_core::geometry::MOVES;
 
     /// The planes of one UAV's maps: MS (own cell), MC, MU, MT.
     #[derive(Clone)]

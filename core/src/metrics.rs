@@ -79,6 +79,22 @@ pub struct MetricsSummary {
     pub beta: Estimate,
 }
 
+impl std::fmt::Display for MetricsSummary {
+    /// `eta M +- SE, sigma M +- SE, beta M +- SE`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "eta {:.4} +- {:.4}, sigma {:.4} +- {:.4}, beta {:.4} +- {:.4}",
+            self.eta.mean,
+            self.eta.se,
+            self.sigma.mean,
+            self.sigma.se,
+            self.beta.mean,
+            self.beta.se
+        )
+    }
+}
+
 impl MetricsSummary {
     /// Aggregates episodes.
     pub fn of(episodes: &[EpisodeMetrics]) -> Self {
