@@ -1,0 +1,14 @@
+# A UAV's map delta (argus_core::MapDelta): the tiles of its cell-recency map that changed
+# since a version, with their versions, and the sightings of the rows that changed.
+uint64 mission_id
+# The UAV whose knowledge this is.
+uint16 from_uav
+uint32 step
+# Highest tile version of the sender when the delta was taken.
+uint32 version
+uint32[] tile_ids
+uint32[] tile_versions
+# 64 raw stamps (step + 1, 0 = never) per tile, row-major within the tile.
+uint16[] stamps
+Sighting[] uav_sightings
+Sighting[] target_sightings

@@ -1,0 +1,5 @@
+# Every target's continuous position at `step`, by target id.
+uint64 mission_id
+uint32 step
+float64[] x
+float64[] y
