@@ -319,13 +319,6 @@ impl SightingTable {
             .flat_map(move |(r, step)| self.row(r, step))
     }
 
-    /// The live sightings at step `t` of the rows changed after version `since`.
-    pub fn changed_since(&self, since: u32, t: u32) -> impl Iterator<Item = Sighting> + '_ {
-        self.live_rows(t)
-            .filter(move |&(r, _)| self.row_version[r] > since)
-            .flat_map(move |(r, step)| self.row(r, step))
-    }
-
     /// The newest live sighting of `id` at step `t`.
     pub fn newest(&self, id: u16, t: u32) -> Option<Sighting> {
         let id = id as usize;
