@@ -285,3 +285,28 @@ fn sweep_accepts_onnx_policies() {
     let onnx_rows = csv.lines().filter(|l| l.contains(&spec)).count();
     assert_eq!(onnx_rows, 5, "{csv}");
 }
+
+#[test]
+fn the_shipped_policy_loads_and_runs() {
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/policy.onnx");
+    let out = Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args([
+            "eval",
+            "--policy",
+            &format!("onnx:{model}"),
+            "--episodes",
+            "2",
+            "--json",
+        ])
+        .args(["--set", "steps=30"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let eta = v["eta"]["mean"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&eta), "{v}");
+}
