@@ -11,6 +11,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/UavAction.msg"
   "msg/TargetStates.msg"
   "msg/MissionMetrics.msg"
+  "msg/Inbox.msg"
+  "msg/MissionSpec.msg"
 )
 
 ament_export_dependencies(rosidl_default_runtime)

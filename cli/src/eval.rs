@@ -1,8 +1,8 @@
 //! `argus eval`: one policy over seeded episodes (spec §7).
 
-use crate::policy::{Exec, PolicyArg};
-use crate::scenario::ScenarioArgs;
 use anyhow::Result;
+use argus_args::ScenarioArgs;
+use argus_args::{Exec, PolicyArg};
 use argus_core::{evaluate, Estimate, MetricsSummary};
 use clap::Args;
 

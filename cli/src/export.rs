@@ -1,8 +1,8 @@
 //! `argus export`: a training checkpoint's policy as ONNX, evaluated through ONNX Runtime, with
 //! a metadata file beside it.
 
-use crate::policy::{Exec, PolicyArg};
 use anyhow::{Context, Result};
+use argus_args::{Exec, PolicyArg};
 use argus_core::{evaluate, MetricsSummary, MissionConfig};
 use argus_trainer::Trainer;
 use clap::Args;

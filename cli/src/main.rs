@@ -10,8 +10,6 @@
 mod eval;
 mod export;
 mod plot;
-mod policy;
-mod scenario;
 mod sweep;
 mod train;
 

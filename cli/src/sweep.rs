@@ -1,9 +1,9 @@
 //! `argus sweep`: the paper's Figs. 7-10 (spec §9) as a CSV and one plot per metric.
 
 use crate::plot::{self, Point, Series};
-use crate::policy::{Exec, PolicyArg};
-use crate::scenario::ScenarioArgs;
 use anyhow::{anyhow, bail, Context, Result};
+use argus_args::ScenarioArgs;
+use argus_args::{Exec, PolicyArg};
 use argus_core::sweep::{figure, Figure};
 use argus_core::{evaluate, MetricsSummary};
 use clap::Args;

@@ -1,8 +1,8 @@
 //! `argus train`: PPO on the paper's configuration, with logs, curve, checkpoints and resume.
 
 use crate::plot::{self, Point, Series};
-use crate::scenario::ScenarioArgs;
 use anyhow::{bail, Context, Result};
+use argus_args::ScenarioArgs;
 use argus_core::{evaluate, ActionSelection, MetricsSummary};
 use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer, UpdateStats};
 use clap::Args;
@@ -27,6 +27,9 @@ pub struct TrainArgs {
     /// Discount factor gamma.
     #[arg(long, default_value_t = 0.99)]
     pub gamma: f64,
+    /// GAE lambda (the paper: 1, Monte Carlo returns bootstrapped at the time limit).
+    #[arg(long, default_value_t = 1.0)]
+    pub gae_lambda: f64,
     /// Surrogate clip range epsilon.
     #[arg(long, default_value_t = 0.1)]
     pub clip: f64,
@@ -118,6 +121,7 @@ fn ppo_config(a: &TrainArgs) -> PpoConfig {
         episodes: a.episodes,
         envs: a.envs,
         gamma: a.gamma,
+        gae_lambda: a.gae_lambda,
         clip: a.clip,
         lr_policy: a.lr_policy,
         lr_value: a.lr_value,

@@ -25,4 +25,4 @@ pub use metrics::{EpisodeMetrics, Estimate, MetricsSummary};
 pub use policy::{ActionSelection, AgentView, Policy, PolicyFactory};
 pub use rng::Rng;
 pub use sim::{evaluate, Episode, Mission, VecMission};
-pub use world::World;
+pub use world::{TargetSim, World};

@@ -17,11 +17,10 @@ pub struct World {
     config: Arc<MissionConfig>,
     footprint: Arc<Footprint>,
     grid: Grid,
-    rng: Rng,
     step: u32,
     uav_cells: Vec<Cell>,
     rejected: Vec<bool>,
-    targets: Targets,
+    sim: TargetSim,
     target_cells: Vec<Cell>,
     stamps: StampGrid,
     /// Per target: steps `1..=t` at which it was observed.
@@ -36,22 +35,16 @@ impl World {
     /// stream of `config.seed`), then the sensing of step 0.
     pub fn new(config: Arc<MissionConfig>, footprint: Arc<Footprint>) -> Self {
         let grid = Grid::of(&config);
-        let mut rng = world_stream(config.seed);
-        let uav_cells = sample(&mut rng, grid.cells(), config.uavs as usize)
-            .into_iter()
-            .map(|i| grid.cell(i))
-            .collect();
-        let targets = Targets::reset(&config, &mut rng);
-        let n = targets.len();
+        let (uav_cells, sim) = genesis(&config);
+        let n = sim.targets.len();
         let mut world = Self {
             comm_range2: config.comm_range * config.comm_range,
             grid,
-            rng,
             step: 0,
             uav_cells,
             rejected: vec![false; config.uavs as usize],
             target_cells: vec![Cell::default(); n],
-            targets,
+            sim,
             stamps: StampGrid::new(grid),
             observed_steps: vec![0; n],
             observed_now: vec![false; n],
@@ -94,7 +87,7 @@ impl World {
 
     /// The targets' continuous state.
     pub fn targets(&self) -> &Targets {
-        &self.targets
+        &self.sim.targets
     }
 
     /// The global t_stamp map (union of all FOVs).
@@ -115,6 +108,31 @@ impl World {
     /// Advances one step (spec §2, steps 2-4): UAVs move, targets move, sensing.
     /// `actions[i]` is UAV `i`'s action; a move off the grid leaves it in place, flagged.
     pub fn advance(&mut self, actions: &[Action]) {
+        self.move_uavs(actions);
+        self.sim.step();
+        self.step += 1;
+        self.sense();
+    }
+
+    /// [`World::advance`] with the targets' next positions given (by a separate target
+    /// simulation, e.g. `target_sim_node`) instead of simulated here: `positions[k]` is
+    /// target `k`'s, each in `[0, C_L] x [0, C_W]`.
+    pub fn advance_with_targets(&mut self, actions: &[Action], positions: &[(f64, f64)]) {
+        assert_eq!(
+            positions.len(),
+            self.sim.targets.len(),
+            "one position per target"
+        );
+        self.move_uavs(actions);
+        for (k, &(x, y)) in positions.iter().enumerate() {
+            self.sim.targets.x[k] = x;
+            self.sim.targets.y[k] = y;
+        }
+        self.step += 1;
+        self.sense();
+    }
+
+    fn move_uavs(&mut self, actions: &[Action]) {
         assert_eq!(actions.len(), self.uav_cells.len(), "one action per UAV");
         for (i, &a) in actions.iter().enumerate() {
             let next = a.apply(self.uav_cells[i]);
@@ -123,15 +141,12 @@ impl World {
                 self.uav_cells[i] = next;
             }
         }
-        self.targets.step(&mut self.rng);
-        self.step += 1;
-        self.sense();
     }
 
     fn sense(&mut self) {
         let t = self.step;
-        for k in 0..self.targets.len() {
-            self.target_cells[k] = self.targets.cell(k);
+        for k in 0..self.sim.targets.len() {
+            self.target_cells[k] = self.sim.targets.cell(k);
         }
         self.observed_now.fill(false);
         for &u in &self.uav_cells {
@@ -199,4 +214,56 @@ impl World {
             self.grid.cells(),
         )
     }
+}
+
+/// The targets of a mission and the world stream that moves them: what `target_sim_node` runs
+/// on its own, and what [`World::advance`] runs inside the world. Both start from the same
+/// stream position, after the UAVs' placement, so both produce the same positions.
+#[derive(Clone, Debug)]
+pub struct TargetSim {
+    rng: Rng,
+    targets: Targets,
+    step: u32,
+}
+
+impl TargetSim {
+    /// The targets of `config` at step 0.
+    pub fn new(config: &MissionConfig) -> Self {
+        genesis(config).1
+    }
+
+    /// Moves every target one step.
+    pub fn step(&mut self) {
+        self.targets.step(&mut self.rng);
+        self.step += 1;
+    }
+
+    /// The step the positions belong to.
+    pub fn current_step(&self) -> u32 {
+        self.step
+    }
+
+    /// The targets' state.
+    pub fn targets(&self) -> &Targets {
+        &self.targets
+    }
+}
+
+/// The world stream of `config.seed`: the UAVs on distinct uniform cells, then the targets.
+fn genesis(config: &MissionConfig) -> (Vec<Cell>, TargetSim) {
+    let grid = Grid::of(config);
+    let mut rng = world_stream(config.seed);
+    let uav_cells = sample(&mut rng, grid.cells(), config.uavs as usize)
+        .into_iter()
+        .map(|i| grid.cell(i))
+        .collect();
+    let targets = Targets::reset(config, &mut rng);
+    (
+        uav_cells,
+        TargetSim {
+            rng,
+            targets,
+            step: 0,
+        },
+    )
 }

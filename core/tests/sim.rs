@@ -3,7 +3,7 @@
 
 use argus_core::{
     Action, Agent, AgentView, Footprint, MapDelta, Mission, MissionConfig, Policy, Rng, Sensing,
-    World,
+    TargetMotion, TargetSim, World,
 };
 use rand::seq::IndexedRandom;
 use rand::SeedableRng;
@@ -221,4 +221,41 @@ fn the_simulator_refuses_an_invalid_config() {
     })
     .unwrap_err();
     assert_eq!(err.field, "crop");
+}
+
+#[test]
+fn a_separate_target_simulation_moves_the_targets_as_the_world_does() {
+    for motion in [TargetMotion::RandomHeading, TargetMotion::RandomWaypoint] {
+        let cfg = MissionConfig {
+            target_motion: motion,
+            ..small(9)
+        };
+        let cfg_arc = Arc::new(cfg.clone());
+        let fp = Arc::new(Footprint::of(&cfg));
+        let mut inside = World::new(cfg_arc.clone(), fp.clone());
+        let mut fed = World::new(cfg_arc, fp);
+        let mut sim = TargetSim::new(&cfg);
+        assert_eq!(sim.targets(), inside.targets());
+        let moves = [Action::from_index(3).unwrap(); 4];
+        for t in 1..=cfg.steps {
+            inside.advance(&moves);
+            sim.step();
+            assert_eq!(sim.current_step(), t);
+            let xy: Vec<(f64, f64)> = sim
+                .targets()
+                .x
+                .iter()
+                .copied()
+                .zip(sim.targets().y.iter().copied())
+                .collect();
+            fed.advance_with_targets(&moves, &xy);
+            assert_eq!(
+                fed.target_cells(),
+                inside.target_cells(),
+                "{motion:?} step {t}"
+            );
+            assert_eq!(sim.targets().x, inside.targets().x);
+        }
+        assert_eq!(fed.metrics(), inside.metrics());
+    }
 }

@@ -107,6 +107,59 @@ pub struct MissionMetricsMsg {
     pub beta: f64,
 }
 
+/// `argus_msgs/msg/Inbox`: what the world relays to one UAV at one step.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InboxMsg {
+    /// Mission.
+    pub mission_id: u64,
+    /// The receiving UAV.
+    pub uav: u16,
+    /// Step.
+    pub step: u32,
+    /// One delta per peer in range.
+    pub deltas: Vec<MapTilesMsg>,
+}
+
+/// `argus_msgs/msg/MissionSpec`: the mission every node runs.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MissionSpecMsg {
+    /// The mission's id, which tags every message.
+    pub mission_id: u64,
+    /// The [`MissionConfig`] as JSON.
+    pub config_json: String,
+}
+
+/// The ROS 2 type name of a wire type (`argus_msgs/msg/<NAME>`).
+pub trait WireType {
+    /// The interface package.
+    const PACKAGE: &'static str = "argus_msgs";
+    /// The message name, as its `.msg` file.
+    const NAME: &'static str;
+}
+
+macro_rules! wire_types {
+    ($($t:ty => $name:literal),* $(,)?) => {
+        $(
+            impl WireType for $t {
+                const NAME: &'static str = $name;
+            }
+            #[cfg(feature = "ros2")]
+            impl ros2_client::Message for $t {}
+        )*
+    };
+}
+
+wire_types! {
+    SightingMsg => "Sighting",
+    MapTilesMsg => "MapTiles",
+    SensingMsg => "Sensing",
+    UavActionMsg => "UavAction",
+    TargetStatesMsg => "TargetStates",
+    MissionMetricsMsg => "MissionMetrics",
+    InboxMsg => "Inbox",
+    MissionSpecMsg => "MissionSpec",
+}
+
 /// Why an incoming message was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum WireError {
@@ -131,6 +184,9 @@ pub enum WireError {
     /// A map delta that does not fit the mission's maps.
     #[error("map tiles: {0}")]
     Delta(#[from] DeltaError),
+    /// A mission configuration outside its allowed ranges.
+    #[error("mission configuration: {0}")]
+    Config(#[from] argus_core::ConfigError),
 }
 
 /// What a receiver checks messages against.
@@ -227,7 +283,50 @@ impl From<SightingMsg> for Sighting {
     }
 }
 
+/// Sizes in CDR (XCDR1, little endian): every primitive aligned to its own size, sequences
+/// as a `u32` length and their elements, after the 4-byte encapsulation header.
+struct CdrSize(usize);
+
+impl CdrSize {
+    fn new() -> Self {
+        Self(4)
+    }
+    fn prim(&mut self, size: usize) -> &mut Self {
+        // Alignment counts from the end of the encapsulation header.
+        let body = self.0 - 4;
+        self.0 += (size - body % size) % size + size;
+        self
+    }
+    fn seq(&mut self, len: usize, elem: usize) -> &mut Self {
+        self.prim(4);
+        if len > 0 {
+            self.prim(elem);
+            self.0 += (len - 1) * elem;
+        }
+        self
+    }
+    fn sightings(&mut self, len: usize) -> &mut Self {
+        self.prim(4);
+        for _ in 0..len {
+            self.prim(2).prim(4).prim(4).prim(4);
+        }
+        self
+    }
+}
+
 impl MapTilesMsg {
+    /// Its size on the wire (CDR, with the encapsulation header), in bytes.
+    pub fn payload_bytes(&self) -> usize {
+        let mut c = CdrSize::new();
+        c.prim(8).prim(2).prim(4).prim(4);
+        c.seq(self.tile_ids.len(), 4)
+            .seq(self.tile_versions.len(), 4)
+            .seq(self.stamps.len(), 2)
+            .sightings(self.uav_sightings.len())
+            .sightings(self.target_sightings.len());
+        c.0
+    }
+
     /// The wire form of a delta.
     pub fn from_delta(mission_id: u64, d: &MapDelta) -> Self {
         Self {
@@ -341,6 +440,63 @@ impl UavActionMsg {
             allowed: format!("an action index in 0..{}", Action::COUNT),
         })?;
         Ok((self.uav, action))
+    }
+}
+
+impl InboxMsg {
+    /// The relayed deltas, if the inbox is this mission's, for UAV `me` at step `step`. Each
+    /// delta is checked on its own by [`MapTilesMsg::into_delta`].
+    pub fn into_deltas(
+        self,
+        ctx: &WireContext,
+        me: u16,
+        step: u32,
+    ) -> Result<Vec<MapTilesMsg>, WireError> {
+        ctx.mission(self.mission_id)?;
+        if self.uav != me {
+            return Err(WireError::Field {
+                field: "uav",
+                value: self.uav.to_string(),
+                allowed: format!("this node's UAV id {me}"),
+            });
+        }
+        if self.step != step {
+            return Err(WireError::Field {
+                field: "step",
+                value: self.step.to_string(),
+                allowed: format!("the current step {step}"),
+            });
+        }
+        if self.deltas.len() >= ctx.uavs {
+            return Err(WireError::Field {
+                field: "deltas",
+                value: format!("{} deltas", self.deltas.len()),
+                allowed: format!("at most one per peer ({})", ctx.uavs.saturating_sub(1)),
+            });
+        }
+        Ok(self.deltas)
+    }
+}
+
+impl MissionSpecMsg {
+    /// The wire form of a mission.
+    pub fn new(mission_id: u64, config: &MissionConfig) -> Self {
+        Self {
+            mission_id,
+            config_json: serde_json::to_string(config).expect("a MissionConfig is plain data"),
+        }
+    }
+
+    /// The mission's configuration, parsed and validated.
+    pub fn config(&self) -> Result<MissionConfig, WireError> {
+        let config: MissionConfig =
+            serde_json::from_str(&self.config_json).map_err(|e| WireError::Field {
+                field: "config_json",
+                value: format!("{} bytes", self.config_json.len()),
+                allowed: format!("a mission configuration as JSON ({e})"),
+            })?;
+        config.validate()?;
+        Ok(config)
     }
 }
 

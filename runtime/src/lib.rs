@@ -14,17 +14,31 @@
 //! protocol over in-process channels and check that it reproduces the in-process simulator
 //! exactly.
 
+mod driver;
+mod targets;
+
+pub use driver::{drive, Incoming, MissionError, Pace, WorldLink};
+pub use targets::TargetSimRuntime;
+
 use argus_core::geometry::Footprint;
 use argus_core::relay::Relay;
 use argus_core::{
     Action, Agent, Cell, EpisodeMetrics, Grid, MapDelta, MissionConfig, Policy, Sensing, World,
 };
-use argus_msgs::{MapTilesMsg, SensingMsg, UavActionMsg, WireContext, WireError};
-use serde::Serialize;
+use argus_msgs::{
+    InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, TargetStatesMsg, UavActionMsg,
+    WireContext, WireError,
+};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 
+/// How far ahead of the world a target simulation may publish (steps); states further ahead
+/// are refused.
+pub const TARGET_LOOKAHEAD: u32 = 64;
+
 /// What the world has refused or missed, by reason.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Counters {
     /// Messages of another mission.
     pub foreign: u64,
@@ -51,7 +65,7 @@ impl Counters {
 
 /// One relayed delivery, for the record: `sender`'s tiles went to `receiver` at `step`, when
 /// they were `distance` apart.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Delivery {
     /// The step.
     pub step: u32,
@@ -63,6 +77,29 @@ pub struct Delivery {
     pub distance: f64,
     /// Tiles delivered.
     pub tiles: usize,
+    /// Payload bytes of the delivered delta ([`MapTilesMsg::payload_bytes`]).
+    pub bytes: usize,
+}
+
+/// What the world node writes when a mission ends: its figures, its record and its counters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MissionReport {
+    /// The mission's id.
+    pub mission_id: u64,
+    /// Its configuration.
+    pub config: MissionConfig,
+    /// Steps run.
+    pub steps_run: u32,
+    /// The metrics (final once the mission completed).
+    pub metrics: EpisodeMetrics,
+    /// What was refused or missed.
+    pub counters: Counters,
+    /// `tracks[t][i]`: UAV `i`'s cell at step `t`.
+    pub tracks: Vec<Vec<Cell>>,
+    /// Every relayed delivery.
+    pub deliveries: Vec<Delivery>,
+    /// Payload bytes of the tiles every UAV published, summed over UAVs and steps.
+    pub published_bytes: u64,
 }
 
 /// The world node's state: truth, clock, relay, and what it has received this step.
@@ -73,9 +110,14 @@ pub struct WorldRuntime {
     relay: Relay,
     tiles_in: Vec<bool>,
     actions: Vec<Option<Action>>,
+    /// UAVs that missed a deadline and have sent nothing valid since: not waited for.
+    absent: Vec<bool>,
+    /// Target positions by step, when a separate target simulation provides them.
+    external_targets: Option<BTreeMap<u32, Vec<(f64, f64)>>>,
     counters: Counters,
     deliveries: Vec<Delivery>,
     tracks: Vec<Vec<Cell>>,
+    published_bytes: u64,
     sensing: Sensing,
     delta: MapDelta,
 }
@@ -100,6 +142,9 @@ impl WorldRuntime {
             ctx,
             tiles_in: vec![false; m],
             actions: vec![None; m],
+            absent: vec![false; m],
+            external_targets: None,
+            published_bytes: 0,
             counters: Counters {
                 missed_actions: vec![0; m],
                 missed_tiles: vec![0; m],
@@ -110,6 +155,23 @@ impl WorldRuntime {
             sensing: Sensing::default(),
             delta: MapDelta::default(),
         })
+    }
+
+    /// Takes the targets' positions from a separate simulation ([`WorldRuntime::on_targets`])
+    /// instead of simulating them itself.
+    pub fn with_external_targets(mut self) -> Self {
+        self.external_targets = Some(BTreeMap::new());
+        self
+    }
+
+    /// The mission configuration.
+    pub fn config(&self) -> &MissionConfig {
+        &self.config
+    }
+
+    /// The mission id.
+    pub fn mission_id(&self) -> u64 {
+        self.ctx.mission_id
     }
 
     /// The current step.
@@ -135,6 +197,7 @@ impl WorldRuntime {
     /// Phase 2: a UAV's published tiles. Refused messages are counted and returned as errors.
     pub fn on_tiles(&mut self, msg: MapTilesMsg) -> Result<(), WireError> {
         let step = self.world.step();
+        let bytes = msg.payload_bytes();
         let result = msg.into_delta(&self.ctx, step).and_then(|d| {
             if d.step != step {
                 return Err(WireError::Field {
@@ -145,26 +208,34 @@ impl WorldRuntime {
             }
             self.relay.accept(&d, step)?;
             self.tiles_in[d.from as usize] = true;
+            self.absent[d.from as usize] = false;
             Ok(())
         });
+        if let Ok(()) = &result {
+            self.published_bytes += bytes as u64;
+        }
         if let Err(e) = &result {
             self.counters.refused(e);
         }
         result
     }
 
-    /// Whether every UAV's tiles of this step have arrived.
+    /// Whether the tiles of this step have arrived from every UAV not marked absent.
     pub fn all_tiles_in(&self) -> bool {
-        self.tiles_in.iter().all(|&x| x)
+        self.tiles_in
+            .iter()
+            .zip(&self.absent)
+            .all(|(&x, &a)| x || a)
     }
 
     /// Phase 3: what `receiver` gets from each peer in range (strictly closer than d_c).
-    /// UAVs whose tiles are missing are counted once per step here.
-    pub fn relay_for(&mut self, receiver: u16) -> Vec<MapTilesMsg> {
+    /// UAVs whose tiles are missing are counted once per step here, and marked absent.
+    pub fn relay_for(&mut self, receiver: u16) -> InboxMsg {
         let r = receiver as usize;
         if r == 0 {
             for (i, seen) in self.tiles_in.iter().enumerate() {
                 self.counters.missed_tiles[i] += u64::from(!seen);
+                self.absent[i] |= !seen;
             }
         }
         let step = self.world.step();
@@ -173,50 +244,163 @@ impl WorldRuntime {
             if self.world.in_range(r, s) {
                 self.relay.deliver(r, s, &mut self.delta);
                 let cells = self.world.uav_cells();
+                let msg = MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta);
                 self.deliveries.push(Delivery {
                     step,
                     receiver,
                     sender: s as u16,
                     distance: cells[r].dist(cells[s]),
                     tiles: self.delta.tile_ids.len(),
+                    bytes: msg.payload_bytes(),
                 });
-                out.push(MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta));
+                out.push(msg);
             }
         }
-        out
+        InboxMsg {
+            mission_id: self.ctx.mission_id,
+            uav: receiver,
+            step,
+            deltas: out,
+        }
     }
 
     /// Phase 4: a UAV's action for the next step.
     pub fn on_action(&mut self, msg: UavActionMsg) -> Result<(), WireError> {
         let result = msg
             .into_action(&self.ctx, self.world.step())
-            .map(|(uav, a)| self.actions[uav as usize] = Some(a));
+            .map(|(uav, a)| {
+                self.actions[uav as usize] = Some(a);
+                self.absent[uav as usize] = false;
+            });
         if let Err(e) = &result {
             self.counters.refused(e);
         }
         result
     }
 
-    /// Whether every UAV's action has arrived.
+    /// Whether the action of this step has arrived from every UAV not marked absent.
     pub fn all_actions_in(&self) -> bool {
-        self.actions.iter().all(Option::is_some)
+        self.actions
+            .iter()
+            .zip(&self.absent)
+            .all(|(x, &a)| x.is_some() || a)
     }
 
-    /// Advances the world; a missing action counts and keeps the UAV in place.
-    pub fn advance(&mut self) {
+    /// A separate target simulation's positions for a coming step. Refused (and counted):
+    /// another mission's, a step already passed or known, or more than
+    /// [`TARGET_LOOKAHEAD`] steps ahead, and positions off the grid.
+    pub fn on_targets(&mut self, msg: TargetStatesMsg) -> Result<(), WireError> {
+        let now = self.world.step();
+        let step = msg.step;
+        let result = match &self.external_targets {
+            None => Err(WireError::Field {
+                field: "step",
+                value: step.to_string(),
+                allowed: "none: this world simulates its targets itself".to_owned(),
+            }),
+            Some(known)
+                if step <= now || step > now + TARGET_LOOKAHEAD || known.contains_key(&step) =>
+            {
+                Err(WireError::Field {
+                    field: "step",
+                    value: step.to_string(),
+                    allowed: format!(
+                        "a step not yet known in {}..={}",
+                        now + 1,
+                        now + TARGET_LOOKAHEAD
+                    ),
+                })
+            }
+            Some(_) => msg.into_positions(&self.ctx, step),
+        };
+        match result {
+            Ok(positions) => {
+                if let Some(known) = &mut self.external_targets {
+                    known.insert(step, positions);
+                }
+                Ok(())
+            }
+            Err(e) => {
+                self.counters.refused(&e);
+                Err(e)
+            }
+        }
+    }
+
+    /// Whether the world can advance as far as the targets go: it simulates them itself, or
+    /// the next step's positions have arrived.
+    pub fn targets_ready(&self) -> bool {
+        self.external_targets
+            .as_ref()
+            .is_none_or(|k| k.contains_key(&(self.world.step() + 1)))
+    }
+
+    /// Advances the world; a missing action counts, keeps the UAV in place and marks it
+    /// absent. With external targets, their positions for the next step must have arrived
+    /// ([`WorldRuntime::targets_ready`]); otherwise nothing moves and `false` is returned.
+    pub fn advance(&mut self) -> bool {
+        let next = self.world.step() + 1;
+        let positions = match &mut self.external_targets {
+            None => None,
+            Some(known) => match known.remove(&next) {
+                Some(p) => Some(p),
+                None => return false,
+            },
+        };
         let actions: Vec<Action> = self
             .actions
             .iter()
             .enumerate()
             .map(|(i, a)| {
                 self.counters.missed_actions[i] += u64::from(a.is_none());
+                self.absent[i] |= a.is_none();
                 a.unwrap_or(Action::STAY)
             })
             .collect();
-        self.world.advance(&actions);
+        match positions {
+            None => self.world.advance(&actions),
+            Some(p) => self.world.advance_with_targets(&actions, &p),
+        }
         self.tracks.push(self.world.uav_cells().to_vec());
         self.actions.fill(None);
         self.tiles_in.fill(false);
+        true
+    }
+
+    /// The running figures after the current step, for the metrics topic.
+    pub fn metrics_msg(&self) -> MissionMetricsMsg {
+        let m = self.world.metrics();
+        MissionMetricsMsg {
+            mission_id: self.ctx.mission_id,
+            step: self.world.step(),
+            eta: m.eta,
+            sigma: m.sigma,
+            beta: m.beta,
+        }
+    }
+
+    /// Counts a message the transport refused (as malformed).
+    pub fn count_rejected(&mut self) {
+        self.counters.malformed += 1;
+    }
+
+    /// Which UAVs are marked absent (missed a deadline, silent since).
+    pub fn absent(&self) -> &[bool] {
+        &self.absent
+    }
+
+    /// The report of the mission so far.
+    pub fn report(&self) -> MissionReport {
+        MissionReport {
+            mission_id: self.ctx.mission_id,
+            config: (*self.config).clone(),
+            steps_run: self.world.step(),
+            metrics: self.world.metrics(),
+            counters: self.counters.clone(),
+            tracks: self.tracks.clone(),
+            deliveries: self.deliveries.clone(),
+            published_bytes: self.published_bytes,
+        }
     }
 
     /// The metrics so far (final once done).
@@ -247,6 +431,7 @@ pub struct UavRuntime {
     policy: Box<dyn Policy>,
     delta: MapDelta,
     counters: Counters,
+    sensed: Option<u32>,
 }
 
 impl UavRuntime {
@@ -261,6 +446,7 @@ impl UavRuntime {
             policy,
             delta: MapDelta::default(),
             counters: Counters::default(),
+            sensed: None,
         }
     }
 
@@ -274,32 +460,52 @@ impl UavRuntime {
         &self.counters
     }
 
-    /// Phases 1-2: takes this step's sensing and answers with its tiles.
+    /// Phases 1-2: takes this step's sensing and answers with its tiles. Sensing of a step
+    /// not after the last one sensed is refused as stale.
     pub fn on_sensing(&mut self, msg: SensingMsg) -> Result<MapTilesMsg, WireError> {
         let s = msg
             .into_sensing(&self.ctx, self.agent.id())
+            .and_then(|s| match self.sensed {
+                Some(last) if s.step <= last => Err(WireError::Field {
+                    field: "step",
+                    value: s.step.to_string(),
+                    allowed: format!("a step after the last one sensed ({last})"),
+                }),
+                _ => Ok(s),
+            })
             .inspect_err(|e| self.counters.refused(e))?;
+        self.sensed = Some(s.step);
         self.agent.sense(&s);
         self.agent.publish(&mut self.delta);
         Ok(MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta))
     }
 
     /// Phases 3-4: merges what the relay sent (refused deltas are counted and skipped) and
-    /// answers with the action for the next step.
-    pub fn on_inbox(&mut self, inbox: Vec<MapTilesMsg>) -> UavActionMsg {
+    /// answers with the action for the next step. An inbox of another mission, UAV or step
+    /// (or before any sensing) is refused whole.
+    pub fn on_inbox(&mut self, inbox: InboxMsg) -> Result<UavActionMsg, WireError> {
         let now = self.agent.step();
-        for msg in inbox {
+        let deltas = match self.sensed {
+            Some(_) => inbox.into_deltas(&self.ctx, self.agent.id(), now),
+            None => Err(WireError::Field {
+                field: "step",
+                value: inbox.step.to_string(),
+                allowed: "none before the first sensing".to_owned(),
+            }),
+        }
+        .inspect_err(|e| self.counters.refused(e))?;
+        for msg in deltas {
             match msg.into_delta(&self.ctx, now) {
                 Ok(d) => self.agent.merge_trusted(&d),
                 Err(e) => self.counters.refused(&e),
             }
         }
         let action = self.agent.act(self.policy.as_mut());
-        UavActionMsg {
+        Ok(UavActionMsg {
             mission_id: self.ctx.mission_id,
             uav: self.agent.id(),
             step: now,
             action: action.index() as u8,
-        }
+        })
     }
 }

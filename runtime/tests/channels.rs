@@ -3,21 +3,20 @@
 //! messages without being affected by them.
 
 use argus_core::{Cell, Episode, EpisodeMetrics, Mission, MissionConfig, PolicyFactory};
-use argus_msgs::{MapTilesMsg, SensingMsg, UavActionMsg};
+use argus_msgs::{InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, UavActionMsg};
 use argus_policies::PolicySpec;
-use argus_runtime::{Counters, Delivery, UavRuntime, WorldRuntime};
-use std::sync::mpsc::{channel, Receiver, RecvTimeoutError};
+use argus_runtime::{
+    drive, Counters, Delivery, Incoming, Pace, TargetSimRuntime, UavRuntime, WorldLink,
+    WorldRuntime,
+};
+use std::collections::VecDeque;
+use std::sync::mpsc::{channel, Receiver, Sender};
 use std::thread;
 use std::time::{Duration, Instant};
 
 enum ToUav {
     Sensing(SensingMsg),
-    Inbox(Vec<MapTilesMsg>),
-}
-
-enum ToWorld {
-    Tiles(MapTilesMsg),
-    Action(UavActionMsg),
+    Inbox(InboxMsg),
 }
 
 struct Outcome {
@@ -29,6 +28,63 @@ struct Outcome {
 
 const MISSION: u64 = 42;
 
+/// The world's side of the channels. `hostile`: with every sensing of UAV 0, queue a foreign,
+/// a stale and a malformed message.
+struct ChannelLink {
+    to_uavs: Vec<Sender<ToUav>>,
+    from_uavs: Receiver<Incoming>,
+    hostile: bool,
+    injected: VecDeque<Incoming>,
+    /// A separate target simulation, fed by the metrics as `target_sim_node` is.
+    targets: Option<TargetSimRuntime>,
+}
+
+impl WorldLink for ChannelLink {
+    fn send_sensing(&mut self, msg: SensingMsg) {
+        if self.hostile && msg.uav == 0 {
+            let step = msg.step;
+            self.injected.push_back(Incoming::Tiles(MapTilesMsg {
+                mission_id: MISSION + 1,
+                ..MapTilesMsg::default()
+            }));
+            self.injected.push_back(Incoming::Action(UavActionMsg {
+                mission_id: MISSION,
+                uav: 0,
+                step: step + 7,
+                action: 1,
+            }));
+            self.injected.push_back(Incoming::Action(UavActionMsg {
+                mission_id: MISSION,
+                uav: 0,
+                step,
+                action: 200,
+            }));
+        }
+        let _ = self.to_uavs[msg.uav as usize].send(ToUav::Sensing(msg));
+    }
+
+    fn send_inbox(&mut self, msg: InboxMsg) {
+        let _ = self.to_uavs[msg.uav as usize].send(ToUav::Inbox(msg));
+    }
+
+    fn send_metrics(&mut self, msg: MissionMetricsMsg) {
+        if let Some(t) = &mut self.targets {
+            let states = t.states_ahead_of(msg.step);
+            self.injected
+                .extend(states.into_iter().map(Incoming::Targets));
+        }
+    }
+
+    async fn recv(&mut self, until: Instant) -> Option<Incoming> {
+        if let Some(m) = self.injected.pop_front() {
+            return Some(m);
+        }
+        self.from_uavs
+            .recv_timeout(until.saturating_duration_since(Instant::now()))
+            .ok()
+    }
+}
+
 /// Runs a mission with one thread per UAV. `die`: a UAV that stops answering after a step.
 /// `hostile`: inject foreign, stale and malformed messages every step.
 fn run(
@@ -38,9 +94,24 @@ fn run(
     hostile: bool,
     deadline: Duration,
 ) -> Outcome {
+    run_with(cfg, spec, die, hostile, deadline, false)
+}
+
+/// [`run`], with the targets from a separate simulation when `separate_targets`.
+fn run_with(
+    cfg: &MissionConfig,
+    spec: PolicySpec,
+    die: Option<(u16, u32)>,
+    hostile: bool,
+    deadline: Duration,
+    separate_targets: bool,
+) -> Outcome {
     let m = cfg.uavs as usize;
     let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
-    let (to_world, from_uavs) = channel::<ToWorld>();
+    if separate_targets {
+        world = world.with_external_targets();
+    }
+    let (to_world, from_uavs) = channel::<Incoming>();
     let mut to_uavs = Vec::new();
     let mut handles = Vec::new();
     for id in 0..m as u16 {
@@ -58,73 +129,27 @@ fn run(
                             return; // the process is gone
                         }
                         let tiles = uav.on_sensing(s).expect("the world's sensing is valid");
-                        let _ = out.send(ToWorld::Tiles(tiles));
+                        let _ = out.send(Incoming::Tiles(tiles));
                     }
                     ToUav::Inbox(inbox) => {
-                        let _ = out.send(ToWorld::Action(uav.on_inbox(inbox)));
+                        let action = uav.on_inbox(inbox).expect("the world's inbox is valid");
+                        let _ = out.send(Incoming::Action(action));
                     }
                 }
             }
         }));
     }
     drop(to_world);
-    let collect = |world: &mut WorldRuntime, rx: &Receiver<ToWorld>, tiles_phase: bool| {
-        let until = Instant::now() + deadline;
-        while !(if tiles_phase {
-            world.all_tiles_in()
-        } else {
-            world.all_actions_in()
-        }) {
-            let left = until.saturating_duration_since(Instant::now());
-            match rx.recv_timeout(left) {
-                Ok(ToWorld::Tiles(t)) => {
-                    let _ = world.on_tiles(t);
-                }
-                Ok(ToWorld::Action(a)) => {
-                    let _ = world.on_action(a);
-                }
-                Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => break,
-            }
-        }
+    let mut link = ChannelLink {
+        to_uavs,
+        from_uavs,
+        hostile,
+        injected: VecDeque::new(),
+        targets: separate_targets.then(|| TargetSimRuntime::new(cfg, MISSION)),
     };
-    loop {
-        let step = world.step();
-        for (i, s) in world.sensing().into_iter().enumerate() {
-            let _ = to_uavs[i].send(ToUav::Sensing(s));
-        }
-        if hostile {
-            let junk = MapTilesMsg {
-                mission_id: MISSION + 1,
-                ..MapTilesMsg::default()
-            };
-            assert!(world.on_tiles(junk).is_err());
-            let stale = UavActionMsg {
-                mission_id: MISSION,
-                uav: 0,
-                step: step + 7,
-                action: 1,
-            };
-            assert!(world.on_action(stale).is_err());
-            let bad = UavActionMsg {
-                mission_id: MISSION,
-                uav: 0,
-                step,
-                action: 200,
-            };
-            assert!(world.on_action(bad).is_err());
-        }
-        collect(&mut world, &from_uavs, true);
-        for r in 0..m as u16 {
-            let inbox = world.relay_for(r);
-            let _ = to_uavs[r as usize].send(ToUav::Inbox(inbox));
-        }
-        if world.is_done() {
-            break;
-        }
-        collect(&mut world, &from_uavs, false);
-        world.advance();
-    }
-    drop(to_uavs);
+    futures::executor::block_on(drive(&mut world, &mut link, Pace::Lockstep { deadline }))
+        .expect("the world simulates its own targets");
+    drop(link);
     for h in handles {
         h.join().unwrap();
     }
@@ -157,10 +182,25 @@ fn threads_and_channels_reproduce_the_in_process_simulator() {
         PolicySpec::ACmommt,
     ] {
         let reference = in_process(&cfg, spec);
-        let out = run(&cfg, spec, None, false, Duration::from_secs(30));
-        assert_eq!(out.tracks, reference.tracks, "{spec}: tracks differ");
-        assert_eq!(out.metrics, reference.metrics, "{spec}: metrics differ");
-        assert!(out.counters.missed_actions.iter().all(|&n| n == 0));
+        for separate_targets in [false, true] {
+            let deadline = Duration::from_secs(30);
+            let out = run_with(&cfg, spec, None, false, deadline, separate_targets);
+            let how = if separate_targets {
+                "separate"
+            } else {
+                "world's own"
+            };
+            assert_eq!(
+                out.tracks, reference.tracks,
+                "{spec}, {how} targets: tracks"
+            );
+            assert_eq!(
+                out.metrics, reference.metrics,
+                "{spec}, {how} targets: metrics"
+            );
+            assert!(out.counters.missed_actions.iter().all(|&n| n == 0));
+            assert_eq!(out.counters.stale + out.counters.malformed, 0);
+        }
     }
 }
 

@@ -29,6 +29,10 @@ pub struct PpoConfig {
     pub envs: usize,
     /// Discount factor.
     pub gamma: f64,
+    /// GAE lambda of the advantages; 1 gives the paper's Monte Carlo returns bootstrapped
+    /// with V(o_T).
+    #[serde(default = "paper_gae_lambda")]
+    pub gae_lambda: f64,
     /// Clip range epsilon of the surrogate.
     pub clip: f64,
     /// Adam learning rate of the policy.
@@ -51,12 +55,17 @@ pub struct PpoConfig {
     pub seed: u64,
 }
 
+fn paper_gae_lambda() -> f64 {
+    1.0
+}
+
 impl Default for PpoConfig {
     fn default() -> Self {
         Self {
             episodes: 3000,
             envs: 1,
             gamma: 0.99,
+            gae_lambda: paper_gae_lambda(),
             clip: 0.1,
             lr_policy: 5e-5,
             lr_value: 1e-3,
@@ -98,6 +107,13 @@ impl PpoConfig {
         }
         if !(0.0..=1.0).contains(&self.gamma) {
             return err("gamma", self.gamma.to_string(), "must be in [0, 1]");
+        }
+        if !(0.0..=1.0).contains(&self.gae_lambda) {
+            return err(
+                "gae_lambda",
+                self.gae_lambda.to_string(),
+                "must be in [0, 1]",
+            );
         }
         if !(self.clip > 0.0 && self.clip < 1.0) {
             return err("clip", self.clip.to_string(), "must be in (0, 1)");
@@ -321,20 +337,14 @@ impl Trainer {
             self.value.forward(o, v.len(), &mut ws);
             v.copy_from_slice(ws.output());
         }
-        // R_t = r_{t+1} + gamma R_{t+1}, R_T = V(o_T); A_t = R_t - V(o_t).
-        let gamma = self.ppo.gamma as f32;
-        let scale = self.ppo.reward_scale as f32;
-        buf.returns.resize(steps * b, 0.0);
-        buf.advantages.resize(steps * b, 0.0);
-        let mut next: Vec<f32> = buf.values[steps * b..].to_vec();
-        for t in (0..steps).rev() {
-            for (i, r_next) in next.iter_mut().enumerate() {
-                let k = t * b + i;
-                *r_next = scale * buf.rewards[k] + gamma * *r_next;
-                buf.returns[k] = *r_next;
-                buf.advantages[k] = *r_next - buf.values[k];
-            }
-        }
+        gae(
+            &buf.rewards,
+            &buf.values,
+            b,
+            &self.ppo,
+            &mut buf.advantages,
+            &mut buf.returns,
+        );
         if self.ppo.normalize_advantages {
             let n = buf.advantages.len() as f32;
             let mean = buf.advantages.iter().sum::<f32>() / n;
@@ -402,6 +412,37 @@ impl Trainer {
         stats.entropy /= pb;
         stats.value_loss /= val_batches.max(1) as f64;
         stats
+    }
+}
+
+/// Advantages and value targets of one rollout whose rewards are `[step][slot]` (`b` slots)
+/// and whose values are `[step 0..=T][slot]`: `delta_t = s r_{t+1} + gamma V(o_{t+1}) - V(o_t)`,
+/// `A_t = delta_t + gamma lambda A_{t+1}` with `V(o_T)` bootstrapping the time limit, and
+/// `R_t = A_t + V(o_t)`. With lambda = 1 this is the paper's `R_t = r_{t+1} + gamma R_{t+1}`,
+/// `R_T = V(o_T)`, `A_t = R_t - V(o_t)`.
+fn gae(
+    rewards: &[f32],
+    values: &[f32],
+    b: usize,
+    ppo: &PpoConfig,
+    advantages: &mut Vec<f32>,
+    returns: &mut Vec<f32>,
+) {
+    let steps = rewards.len() / b;
+    let gamma = ppo.gamma as f32;
+    let gl = gamma * ppo.gae_lambda as f32;
+    let scale = ppo.reward_scale as f32;
+    advantages.resize(steps * b, 0.0);
+    returns.resize(steps * b, 0.0);
+    let mut next = vec![0.0f32; b];
+    for t in (0..steps).rev() {
+        for (i, a_next) in next.iter_mut().enumerate() {
+            let k = t * b + i;
+            let delta = scale * rewards[k] + gamma * values[k + b] - values[k];
+            *a_next = delta + gl * *a_next;
+            advantages[k] = *a_next;
+            returns[k] = *a_next + values[k];
+        }
     }
 }
 
@@ -554,6 +595,33 @@ mod tests {
         softmax(logits, ACTIONS, &mut p);
         let mut d = vec![0.0; ACTIONS];
         surrogate(&p, a, adv, logp_old, 0.1, c, &mut d).loss
+    }
+
+    #[test]
+    fn gae_with_lambda_one_is_the_bootstrapped_return_and_zero_is_one_step() {
+        // Two slots, three steps; values for steps 0..=3.
+        let rewards = [1.0, -2.0, 0.5, 3.0, 2.0, 0.0];
+        let values = [0.3, 0.1, -0.4, 0.9, 1.5, -1.0, 2.0, 0.25];
+        let (mut adv, mut ret) = (Vec::new(), Vec::new());
+        let mut ppo = PpoConfig {
+            gamma: 0.9,
+            ..PpoConfig::default()
+        };
+        gae(&rewards, &values, 2, &ppo, &mut adv, &mut ret);
+        for i in 0..2 {
+            let mut r = values[6 + i];
+            for t in (0..3).rev() {
+                r = rewards[t * 2 + i] + 0.9 * r;
+                assert!((ret[t * 2 + i] - r).abs() < 1e-5, "R[{t}][{i}]");
+                assert!((adv[t * 2 + i] - (r - values[t * 2 + i])).abs() < 1e-5);
+            }
+        }
+        ppo.gae_lambda = 0.0;
+        gae(&rewards, &values, 2, &ppo, &mut adv, &mut ret);
+        for k in 0..6 {
+            let td = rewards[k] + 0.9 * values[k + 2] - values[k];
+            assert!((adv[k] - td).abs() < 1e-6, "A[{k}]");
+        }
     }
 
     #[test]

@@ -1,0 +1,209 @@
+//! DDS plumbing shared by the nodes: the participant (domain from `ROS_DOMAIN_ID`, the
+//! interfaces chosen explicitly), the node, the topics and their QoS, logging and signals.
+
+use anyhow::{bail, Context as _, Result};
+use argus_msgs::WireType;
+use clap::Args;
+use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
+use ros2_client::qos::{Durability, History};
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
+use std::net::{IpAddr, Ipv4Addr};
+
+/// The highest domain id ROS 2 accepts on Linux.
+pub const MAX_DOMAIN_ID: u16 = 232;
+
+/// Which network interfaces DDS uses.
+#[derive(Args, Debug, Clone, Default)]
+pub struct NetworkArgs {
+    /// Address of an interface DDS may use for discovery and data (repeatable), for missions
+    /// across hosts. Default: loopback only (127.0.0.1).
+    #[arg(long = "interface", value_name = "IP")]
+    pub interfaces: Vec<IpAddr>,
+}
+
+impl NetworkArgs {
+    /// The interface addresses to use.
+    pub fn addresses(&self) -> Vec<IpAddr> {
+        if self.interfaces.is_empty() {
+            vec![IpAddr::V4(Ipv4Addr::LOCALHOST)]
+        } else {
+            self.interfaces.clone()
+        }
+    }
+}
+
+/// The domain id from `ROS_DOMAIN_ID` (unset or empty: 0).
+pub fn domain_id() -> Result<u16> {
+    domain_id_from(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+}
+
+fn domain_id_from(value: Option<&str>) -> Result<u16> {
+    match value.map(str::trim) {
+        None | Some("") => Ok(0),
+        Some(v) => match v.parse::<u16>() {
+            Ok(d) if d <= MAX_DOMAIN_ID => Ok(d),
+            _ => bail!("ROS_DOMAIN_ID = {v:?}: must be an integer in 0..={MAX_DOMAIN_ID}"),
+        },
+    }
+}
+
+/// A ROS 2 context on the chosen interfaces and the `ROS_DOMAIN_ID` domain.
+pub fn context(net: &NetworkArgs) -> Result<Context> {
+    let domain = domain_id()?;
+    let participant = DomainParticipantBuilder::new(domain)
+        .with_only_networks(net.addresses())
+        .build()
+        .with_context(|| format!("cannot create a DDS participant in domain {domain}"))?;
+    Context::from_domain_participant(participant).context("cannot create a ROS 2 context")
+}
+
+/// A node's spinner task (graph events, parameter services).
+pub struct Spinner(tokio::task::JoinHandle<()>);
+
+/// A node `namespace/name` with its spinner running on the current tokio runtime.
+pub fn node(context: &Context, namespace: &str, name: &str) -> Result<(Node, Spinner)> {
+    let node_name = NodeName::new(namespace, name)
+        .with_context(|| format!("bad node name {namespace}/{name}"))?;
+    let mut node = context
+        .new_node(node_name, NodeOptions::new().enable_rosout(false))
+        .with_context(|| format!("cannot create node {namespace}/{name}"))?;
+    let spinner = node.spinner().context("cannot create the node's spinner")?;
+    let task = tokio::spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            tracing::warn!("spinner stopped: {e:?}");
+        }
+    });
+    Ok((node, Spinner(task)))
+}
+
+/// Leaves the ROS 2 graph cleanly, so that peers forget this node at once: the node (after
+/// its publishers and subscriptions, which the caller has dropped), then its spinner, then
+/// the participant.
+pub async fn close(node: Node, spinner: Spinner, context: Context) {
+    drop(node);
+    let _ = tokio::time::timeout(std::time::Duration::from_secs(1), spinner.0).await;
+    drop(context);
+}
+
+/// The QoS of each topic.
+pub mod qos {
+    use super::*;
+
+    /// Per-step protocol messages (sensing, inbox, tiles, actions): reliable, and
+    /// transient-local so that nothing written before a peer matched is lost; the depth covers
+    /// a burst of steps.
+    pub fn per_step() -> QosProfile {
+        QosProfile::publisher_default()
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 32 })
+    }
+
+    /// The mission spec: reliable, transient-local, the latest one.
+    pub fn latched() -> QosProfile {
+        QosProfile::publisher_default()
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast { depth: 1 })
+    }
+
+    /// Running metrics: reliable, volatile (plain `ros2 topic echo` works), a short history.
+    pub fn metrics() -> QosProfile {
+        QosProfile::publisher_default().history(History::KeepLast { depth: 16 })
+    }
+
+    /// Target states, published ahead of the world: reliable, transient-local, deep enough
+    /// for the whole look-ahead.
+    pub fn target_states() -> QosProfile {
+        QosProfile::publisher_default()
+            .durability(Durability::TransientLocal)
+            .history(History::KeepLast {
+                depth: 2 * argus_runtime::TARGET_LOOKAHEAD as usize,
+            })
+    }
+}
+
+/// The topic `name` (absolute, e.g. `/uav_0/sensing`) of wire type `T`.
+pub fn topic<T: WireType>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic> {
+    let parsed = Name::parse(name).with_context(|| format!("bad topic name {name}"))?;
+    node.create_topic(&parsed, MessageTypeName::new(T::PACKAGE, T::NAME), qos)
+        .with_context(|| format!("cannot create topic {name}"))
+}
+
+/// Topic names, per REP-144: one namespace per UAV.
+pub mod names {
+    /// The mission spec (world -> all).
+    pub const MISSION: &str = "/argus/mission";
+    /// Running metrics (world -> all).
+    pub const METRICS: &str = "/world/metrics";
+    /// Target states (target_sim -> world).
+    pub const TARGET_STATES: &str = "/targets/states";
+
+    /// The namespace of UAV `id`.
+    pub fn uav_ns(id: u16) -> String {
+        format!("/uav_{id}")
+    }
+    /// World -> UAV `id`: its sensing.
+    pub fn sensing(id: u16) -> String {
+        format!("/uav_{id}/sensing")
+    }
+    /// World -> UAV `id`: the relayed tiles.
+    pub fn inbox(id: u16) -> String {
+        format!("/uav_{id}/inbox")
+    }
+    /// UAV `id` -> world: its map delta.
+    pub fn map_tiles(id: u16) -> String {
+        format!("/uav_{id}/map_tiles")
+    }
+    /// UAV `id` -> world: its action.
+    pub fn action(id: u16) -> String {
+        format!("/uav_{id}/action")
+    }
+}
+
+/// The default log filter. `ros2_client::node` reports every matched-count query made before
+/// discovery has completed as an error; the nodes poll those counts while peers join.
+pub const DEFAULT_LOG_FILTER: &str =
+    "info,rustdds=error,ros2_client=warn,ros2_client::node=off,ros2_client::distributions=error";
+
+/// Logs to stderr; `RUST_LOG` overrides [`DEFAULT_LOG_FILTER`].
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| DEFAULT_LOG_FILTER.into());
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Resolves on SIGINT or SIGTERM.
+pub async fn shutdown_signal() {
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .expect("cannot install a SIGTERM handler");
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = term.recv() => {}
+    }
+}
+
+/// A single-threaded tokio runtime for a node.
+pub fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the tokio runtime")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_domain_id_is_checked() {
+        assert_eq!(domain_id_from(None).unwrap(), 0);
+        assert_eq!(domain_id_from(Some("")).unwrap(), 0);
+        assert_eq!(domain_id_from(Some("42")).unwrap(), 42);
+        for bad in ["233", "-1", "x"] {
+            let e = domain_id_from(Some(bad)).unwrap_err().to_string();
+            assert!(e.contains("ROS_DOMAIN_ID") && e.contains("0..=232"), "{e}");
+        }
+    }
+}

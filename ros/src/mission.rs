@@ -1,0 +1,46 @@
+//! What `uav_node` and `target_sim_node` share: joining the mission the world publishes.
+
+use crate::dds::{self, names, qos};
+use anyhow::{bail, Result};
+use argus_core::MissionConfig;
+use argus_msgs::{MissionMetricsMsg, MissionSpecMsg};
+use futures::StreamExt;
+use ros2_client::{Node, Subscription};
+use std::time::Duration;
+
+/// Waits for the world's mission spec (transient-local, so it arrives even if the world
+/// published it before this node started). Invalid specs are refused, logged, and waited past.
+pub async fn join(node: &mut Node, timeout: Duration) -> Result<(u64, MissionConfig)> {
+    let topic = dds::topic::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
+    let sub: Subscription<MissionSpecMsg> = node.create_subscription(&topic, None)?;
+    let mut specs = std::pin::pin!(sub.async_stream());
+    let wait = async {
+        while let Some(r) = specs.next().await {
+            match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| {
+                m.config()
+                    .map(|c| (m.mission_id, c))
+                    .map_err(|e| e.to_string())
+            }) {
+                Ok(joined) => return Some(joined),
+                Err(e) => tracing::warn!("refused a mission spec: {e}"),
+            }
+        }
+        None
+    };
+    match tokio::time::timeout(timeout, wait).await {
+        Ok(Some(joined)) => Ok(joined),
+        Ok(None) => bail!("the mission topic {} closed", names::MISSION),
+        Err(_) => bail!(
+            "no mission on {} within {} s: is world_node running in this network namespace \
+             and ROS_DOMAIN_ID?",
+            names::MISSION,
+            timeout.as_secs()
+        ),
+    }
+}
+
+/// The metrics subscription (the world's clock, for nodes that follow it).
+pub fn metrics(node: &mut Node) -> Result<Subscription<MissionMetricsMsg>> {
+    let topic = dds::topic::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?;
+    Ok(node.create_subscription(&topic, None)?)
+}

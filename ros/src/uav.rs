@@ -1,0 +1,137 @@
+//! `uav_node`: one UAV's process. It holds its own agent (maps, memory, stream) and policy,
+//! takes its sensing and inbox from the world, and publishes its map delta and its action.
+
+use crate::dds::{self, names, qos, NetworkArgs};
+use crate::mission;
+use anyhow::{anyhow, bail, Context as _, Result};
+use argus_args::{Exec, PolicyArg};
+use argus_core::PolicyFactory;
+use argus_msgs::{InboxMsg, MapTilesMsg, SensingMsg, UavActionMsg};
+use argus_runtime::{Counters, UavRuntime};
+use clap::Parser;
+use futures::StreamExt;
+use ros2_client::{Publisher, Subscription};
+use std::time::Duration;
+
+/// Options of `uav_node`.
+#[derive(Parser, Debug)]
+#[command(
+    name = "uav_node",
+    about = "One UAV of an Argus mission, with its own maps and policy."
+)]
+pub struct UavArgs {
+    /// This UAV's id, below the mission's number of UAVs.
+    #[arg(long)]
+    pub id: u16,
+    /// The policy: `onnx:PATH` (run by ONNX Runtime) or a baseline (random, random-waypoint,
+    /// a-cmommt, p-cmommt, pamts).
+    #[arg(long, default_value = "onnx:models/policy.onnx")]
+    pub policy: PolicyArg,
+    /// How an ONNX policy picks its action from the probabilities.
+    #[arg(long, value_enum, default_value_t = Exec::Sample)]
+    pub exec: Exec,
+    /// How long to wait for the mission, in seconds.
+    #[arg(long, default_value_t = 60)]
+    pub join_timeout_s: u64,
+    /// Give up when the world has sent nothing for this long, in seconds.
+    #[arg(long, default_value_t = 30)]
+    pub idle_timeout_s: u64,
+    /// Network interfaces.
+    #[command(flatten)]
+    pub net: NetworkArgs,
+}
+
+/// How a uav_node run ended.
+#[derive(Debug)]
+pub enum UavOutcome {
+    /// It took part until the last step; what it refused.
+    Completed(Counters),
+    /// Stopped by a signal.
+    Interrupted(Counters),
+}
+
+/// Runs `uav_node` with `args`.
+pub fn run(args: UavArgs) -> Result<UavOutcome> {
+    let policy = args.policy.load(args.exec)?;
+    let id = args.id;
+    dds::runtime()?.block_on(async {
+        let context = dds::context(&args.net)?;
+        let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node")?;
+        let (mission_id, config) =
+            mission::join(&mut node, Duration::from_secs(args.join_timeout_s)).await?;
+        if u32::from(id) >= config.uavs {
+            bail!("--id = {id}: must be below the mission's number of UAVs ({})", config.uavs);
+        }
+        policy.check(&config)?;
+        tracing::info!(mission_id, id, policy = %args.policy, "joined the mission");
+        let steps = config.steps;
+        let mut uav = UavRuntime::new(config.clone(), mission_id, id, policy.build(&config, id));
+        let step_qos = qos::per_step();
+        let sensing: Subscription<SensingMsg> = {
+            let t = dds::topic::<SensingMsg>(&node, &names::sensing(id), &step_qos)?;
+            node.create_subscription(&t, None)?
+        };
+        let inbox: Subscription<InboxMsg> = {
+            let t = dds::topic::<InboxMsg>(&node, &names::inbox(id), &step_qos)?;
+            node.create_subscription(&t, None)?
+        };
+        let tiles: Publisher<MapTilesMsg> = {
+            let t = dds::topic::<MapTilesMsg>(&node, &names::map_tiles(id), &step_qos)?;
+            node.create_publisher(&t, None)?
+        };
+        let action: Publisher<UavActionMsg> = {
+            let t = dds::topic::<UavActionMsg>(&node, &names::action(id), &step_qos)?;
+            node.create_publisher(&t, None)?
+        };
+        let mut sensing_in = Box::pin(sensing.async_stream());
+        let mut inbox_in = Box::pin(inbox.async_stream());
+        let idle = Duration::from_secs(args.idle_timeout_s);
+        let shutdown = dds::shutdown_signal();
+        tokio::pin!(shutdown);
+        let outcome = loop {
+            tokio::select! {
+                r = sensing_in.next() => match r {
+                    Some(Ok((msg, _))) => match uav.on_sensing(msg) {
+                        Ok(out) => {
+                            if let Err(e) = tiles.publish(out) {
+                                break Err(anyhow!("cannot publish tiles: {e:?}"));
+                            }
+                        }
+                        Err(e) => tracing::warn!("refused a sensing message: {e}"),
+                    },
+                    Some(Err(e)) => tracing::warn!("refused an undecodable sensing message: {e:?}"),
+                    None => break Err(anyhow!("the sensing topic closed")),
+                },
+                r = inbox_in.next() => match r {
+                    Some(Ok((msg, _))) => {
+                        let step = msg.step;
+                        match uav.on_inbox(msg) {
+                            // The last step takes no action.
+                            Ok(_) if step >= steps => {
+                                break Ok(UavOutcome::Completed(uav.counters().clone()));
+                            }
+                            Ok(out) => {
+                                if let Err(e) = action.publish(out) {
+                                    break Err(anyhow!("cannot publish the action: {e:?}"));
+                                }
+                            }
+                            Err(e) => tracing::warn!("refused an inbox: {e}"),
+                        }
+                    }
+                    Some(Err(e)) => tracing::warn!("refused an undecodable inbox: {e:?}"),
+                    None => break Err(anyhow!("the inbox topic closed")),
+                },
+                _ = tokio::time::sleep(idle) => {
+                    let step = uav.agent().step();
+                    break Err(anyhow!("nothing from world_node for {} s (at step {step})", idle.as_secs()));
+                }
+                _ = &mut shutdown => break Ok(UavOutcome::Interrupted(uav.counters().clone())),
+            }
+        };
+        drop((sensing_in, inbox_in));
+        drop((sensing, inbox, tiles, action));
+        dds::close(node, spinner, context).await;
+        outcome
+    })
+    .context(format!("uav_node {id}"))
+}

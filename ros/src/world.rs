@@ -1,0 +1,300 @@
+//! `world_node`: the mission's clock and truth over DDS. It publishes the mission, waits for
+//! every node to join, then runs [`argus_runtime::drive`] with DDS as the link, publishes the
+//! metrics every step and writes the report.
+
+use crate::dds::{self, names, qos, NetworkArgs};
+use anyhow::{bail, Context as _, Result};
+use argus_args::ScenarioArgs;
+use argus_msgs::{
+    InboxMsg, MapTilesMsg, MissionMetricsMsg, MissionSpecMsg, SensingMsg, TargetStatesMsg,
+    UavActionMsg,
+};
+use argus_runtime::{drive, Incoming, MissionReport, Pace, WorldLink, WorldRuntime};
+use clap::Parser;
+use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};
+use ros2_client::{Node, Publisher, Subscription};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Options of `world_node`.
+#[derive(Parser, Debug)]
+#[command(
+    name = "world_node",
+    about = "The world of an Argus mission: clock, truth, radio and score."
+)]
+pub struct WorldArgs {
+    /// The mission.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Id tagging every message of this mission (default: drawn from the clock).
+    #[arg(long)]
+    pub mission_id: Option<u64>,
+    /// Lockstep: the longest a phase waits for the UAVs, in milliseconds. A UAV that misses it
+    /// stays in place, is counted, and is not waited for until it is heard from again.
+    #[arg(long, default_value_t = 2000)]
+    pub deadline_ms: u64,
+    /// Real-time mode: one step every 1/RATE seconds instead of lockstep.
+    #[arg(long, value_name = "RATE")]
+    pub rate_hz: Option<f64>,
+    /// How long to wait for target_sim_node and every uav_node to join, in seconds.
+    #[arg(long, default_value_t = 60)]
+    pub join_timeout_s: u64,
+    /// Write the report (metrics, counters, tracks, relay record) as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Network interfaces.
+    #[command(flatten)]
+    pub net: NetworkArgs,
+}
+
+impl WorldArgs {
+    fn pace(&self) -> Result<Pace> {
+        match self.rate_hz {
+            None => {
+                if self.deadline_ms == 0 {
+                    bail!("--deadline-ms = 0: must be at least 1");
+                }
+                Ok(Pace::Lockstep {
+                    deadline: Duration::from_millis(self.deadline_ms),
+                })
+            }
+            Some(r) if r.is_finite() && r > 0.0 && r <= 10_000.0 => Ok(Pace::RealTime {
+                period: Duration::from_secs_f64(1.0 / r),
+            }),
+            Some(r) => bail!("--rate-hz = {r}: must be in (0, 10000]"),
+        }
+    }
+}
+
+/// How a world_node run ended.
+#[derive(Debug)]
+pub enum WorldOutcome {
+    /// The mission ran all its steps.
+    Completed(MissionReport),
+    /// Stopped by a signal before the end (the partial report was still written).
+    Interrupted(MissionReport),
+}
+
+/// Runs `world_node` with `args`.
+pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
+    let config = args.scenario.load()?;
+    let pace = args.pace()?;
+    let mission_id = args.mission_id.unwrap_or_else(clock_mission_id);
+    dds::runtime()?.block_on(async {
+        let context = dds::context(&args.net)?;
+        let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
+        let world = Endpoints::new(&mut node, config.uavs as u16)?;
+        world
+            .spec
+            .publish(MissionSpecMsg::new(mission_id, &config))
+            .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
+        tracing::info!(
+            mission_id,
+            uavs = config.uavs,
+            steps = config.steps,
+            "mission published"
+        );
+        world
+            .wait_for_peers(&node, Duration::from_secs(args.join_timeout_s))
+            .await?;
+        tracing::info!("every node joined; the mission starts");
+        let mut runtime = WorldRuntime::new(config, mission_id)?.with_external_targets();
+        let mut link = DdsLink {
+            endpoints: &world,
+            events: world.events(),
+        };
+        let outcome = tokio::select! {
+            r = drive(&mut runtime, &mut link, pace) => Some(r),
+            _ = dds::shutdown_signal() => None,
+        };
+        let report = runtime.report();
+        if let Some(path) = &args.report {
+            write_report(&report, path)?;
+        }
+        if let Some(Ok(())) = outcome {
+            // Let the last inboxes reach the UAVs before the participant goes.
+            tokio::time::sleep(Duration::from_millis(300)).await;
+        }
+        drop(link);
+        drop(world);
+        dds::close(node, spinner, context).await;
+        match outcome {
+            Some(Ok(())) => Ok(WorldOutcome::Completed(report)),
+            Some(Err(e)) => Err(e.into()),
+            None => Ok(WorldOutcome::Interrupted(report)),
+        }
+    })
+}
+
+fn write_report(report: &MissionReport, path: &std::path::Path) -> Result<()> {
+    let json = serde_json::to_string(report).context("cannot serialize the report")?;
+    std::fs::write(path, json).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// A mission id from the clock and the process id: a restarted world gets a new one, so the
+/// old mission's messages are refused as foreign.
+fn clock_mission_id() -> u64 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    nanos ^ (u64::from(std::process::id()) << 40)
+}
+
+/// The world's publishers and subscriptions.
+struct Endpoints {
+    spec: Publisher<MissionSpecMsg>,
+    metrics: Publisher<MissionMetricsMsg>,
+    sensing: Vec<Publisher<SensingMsg>>,
+    inbox: Vec<Publisher<InboxMsg>>,
+    tiles: Vec<Subscription<MapTilesMsg>>,
+    actions: Vec<Subscription<UavActionMsg>>,
+    targets: Subscription<TargetStatesMsg>,
+}
+
+impl Endpoints {
+    fn new(node: &mut Node, uavs: u16) -> Result<Self> {
+        let step = qos::per_step();
+        let mut this = Self {
+            spec: {
+                let t = dds::topic::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
+                node.create_publisher(&t, None)?
+            },
+            metrics: {
+                let t = dds::topic::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?;
+                node.create_publisher(&t, None)?
+            },
+            targets: {
+                let q = qos::target_states();
+                let t = dds::topic::<TargetStatesMsg>(node, names::TARGET_STATES, &q)?;
+                node.create_subscription(&t, None)?
+            },
+            sensing: Vec::new(),
+            inbox: Vec::new(),
+            tiles: Vec::new(),
+            actions: Vec::new(),
+        };
+        for i in 0..uavs {
+            let t = dds::topic::<SensingMsg>(node, &names::sensing(i), &step)?;
+            this.sensing.push(node.create_publisher(&t, None)?);
+            let t = dds::topic::<InboxMsg>(node, &names::inbox(i), &step)?;
+            this.inbox.push(node.create_publisher(&t, None)?);
+            let t = dds::topic::<MapTilesMsg>(node, &names::map_tiles(i), &step)?;
+            this.tiles.push(node.create_subscription(&t, None)?);
+            let t = dds::topic::<UavActionMsg>(node, &names::action(i), &step)?;
+            this.actions.push(node.create_subscription(&t, None)?);
+        }
+        Ok(this)
+    }
+
+    /// The nodes not matched yet on every topic: `uav_node N` and `target_sim_node`.
+    fn missing(&self, node: &Node) -> Vec<String> {
+        let mut missing: Vec<String> = (0..self.sensing.len())
+            .filter(|&i| {
+                self.sensing[i].get_subscription_count(node) == 0
+                    || self.inbox[i].get_subscription_count(node) == 0
+                    || self.tiles[i].get_publisher_count(node) == 0
+                    || self.actions[i].get_publisher_count(node) == 0
+            })
+            .map(|i| format!("uav_node {i} ({})", names::uav_ns(i as u16)))
+            .collect();
+        if self.targets.get_publisher_count(node) == 0 {
+            missing.push("target_sim_node".to_owned());
+        }
+        missing
+    }
+
+    async fn wait_for_peers(&self, node: &Node, timeout: Duration) -> Result<()> {
+        let until = Instant::now() + timeout;
+        loop {
+            let missing = self.missing(node);
+            if missing.is_empty() {
+                return Ok(());
+            }
+            if Instant::now() >= until {
+                bail!(
+                    "did not join within {} s: {}",
+                    timeout.as_secs(),
+                    missing.join(", ")
+                );
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    /// Every incoming message, as one stream. A message on one UAV's topic that names another
+    /// UAV, and a sample that cannot be decoded, are rejected here.
+    fn events(&self) -> SelectAll<LocalBoxStream<'_, Incoming>> {
+        let mut all: Vec<LocalBoxStream<'_, Incoming>> = Vec::new();
+        for (i, sub) in self.tiles.iter().enumerate() {
+            let topic = names::map_tiles(i as u16);
+            all.push(
+                sub.async_stream()
+                    .map(move |r| match r {
+                        Ok((m, _)) if usize::from(m.from_uav) == i => Incoming::Tiles(m),
+                        Ok((m, _)) => {
+                            Incoming::Rejected(format!("from_uav {} on {topic}", m.from_uav))
+                        }
+                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")),
+                    })
+                    .boxed_local(),
+            );
+        }
+        for (i, sub) in self.actions.iter().enumerate() {
+            let topic = names::action(i as u16);
+            all.push(
+                sub.async_stream()
+                    .map(move |r| match r {
+                        Ok((m, _)) if usize::from(m.uav) == i => Incoming::Action(m),
+                        Ok((m, _)) => Incoming::Rejected(format!("uav {} on {topic}", m.uav)),
+                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")),
+                    })
+                    .boxed_local(),
+            );
+        }
+        all.push(
+            self.targets
+                .async_stream()
+                .map(|r| match r {
+                    Ok((m, _)) => Incoming::Targets(m),
+                    Err(e) => Incoming::Rejected(format!("{}: {e:?}", names::TARGET_STATES)),
+                })
+                .boxed_local(),
+        );
+        stream::select_all(all)
+    }
+}
+
+/// [`WorldLink`] over the world's DDS endpoints.
+struct DdsLink<'a> {
+    endpoints: &'a Endpoints,
+    events: SelectAll<LocalBoxStream<'a, Incoming>>,
+}
+
+fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
+    if let Err(e) = p.publish(m) {
+        tracing::warn!("cannot publish {what}: {e:?}");
+    }
+}
+
+impl WorldLink for DdsLink<'_> {
+    fn send_sensing(&mut self, msg: SensingMsg) {
+        let i = msg.uav as usize;
+        publish(&self.endpoints.sensing[i], msg, "sensing");
+    }
+
+    fn send_inbox(&mut self, msg: InboxMsg) {
+        let i = msg.uav as usize;
+        publish(&self.endpoints.inbox[i], msg, "inbox");
+    }
+
+    fn send_metrics(&mut self, msg: MissionMetricsMsg) {
+        publish(&self.endpoints.metrics, msg, "metrics");
+    }
+
+    async fn recv(&mut self, until: Instant) -> Option<Incoming> {
+        tokio::time::timeout_at(until.into(), self.events.next())
+            .await
+            .ok()
+            .flatten()
+    }
+}
