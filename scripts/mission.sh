@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The main job: a 5-UAV mission at the paper's defaults, evaluated in-process.
-# Usage: scripts/mission.sh [policy] [extra `argus eval` flags]
-# (default policy: the shipped learned policy, onnx:models/policy.onnx)
+# The main job: a 5-UAV distributed mission at the paper's defaults with the shipped policy.
+# world_node, target_sim_node and 5 uav_node processes talk DDS inside a private network
+# namespace (needs root for `ip netns`); prints the metrics and where the logs and report are.
+# Usage: scripts/mission.sh [launch_scripts/mission.sh options] [-- world_node options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-policy=${1:-onnx:models/policy.onnx}
-shift || true
-cargo run --release --locked -q -p argus -- eval --policy "$policy" --episodes 50 "$@"
+cargo build --release --locked -q --bins -p argus_swarm
+exec launch_scripts/mission.sh --bin-dir target/release "$@"

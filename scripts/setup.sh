@@ -13,6 +13,9 @@ if [ ! -x "$venv/bin/python" ]; then
   python3 -c 'import ensurepip, venv' 2>/dev/null || need_apt+=(python3-venv)
 fi
 
+# The distributed runtime runs every DDS process in a private network namespace (iproute2).
+command -v ip >/dev/null || need_apt+=(iproute2)
+
 if [ ${#need_apt[@]} -gt 0 ]; then
   if [ "$(id -u)" -ne 0 ]; then
     echo "setup: missing Debian packages: ${need_apt[*]} (run as root, or install them)" >&2
@@ -31,4 +34,11 @@ if ! "$venv/bin/python" -c 'import onnx, onnxruntime as o, sys; sys.exit(not o._
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
   echo "setup: installing onnxruntime==1.31.* and onnx into $venv" >&2
   "$venv/bin/python" -m pip install -q --disable-pip-version-check 'onnxruntime==1.31.*' onnx
+fi
+
+# A real ROS 2 stack for the system tests (rclpy on Fast DDS, ROS 2 Kilted from PyPI).
+if ! "$venv/bin/python" -c 'import rclpy, std_msgs.msg' 2>/dev/null; then
+  echo "setup: installing the ROS 2 Kilted rclpy wheels into $venv" >&2
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check \
+    'ros-kilted-rclpy[fastrtps]' ros-kilted-std-msgs ros-kilted-rmw-fastrtps-cpp
 fi

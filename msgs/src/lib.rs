@@ -224,6 +224,32 @@ impl WireContext {
         }
     }
 
+    /// Checks that a message is for this node's UAV `me`.
+    pub fn addressed_to(&self, uav: u16, me: u16) -> Result<(), WireError> {
+        if uav == me {
+            Ok(())
+        } else {
+            Err(WireError::Field {
+                field: "uav",
+                value: uav.to_string(),
+                allowed: format!("this node's UAV id {me}"),
+            })
+        }
+    }
+
+    /// Checks that a message is of the current step `now`.
+    pub fn current_step(&self, step: u32, now: u32) -> Result<(), WireError> {
+        if step == now {
+            Ok(())
+        } else {
+            Err(WireError::Field {
+                field: "step",
+                value: step.to_string(),
+                allowed: format!("the current step {now}"),
+            })
+        }
+    }
+
     fn uav(&self, field: &'static str, id: u16) -> Result<(), WireError> {
         if (id as usize) < self.uavs {
             Ok(())
@@ -390,13 +416,7 @@ impl SensingMsg {
     /// The sensing, if it is this mission's, for UAV `me`, with on-grid cells and known ids.
     pub fn into_sensing(self, ctx: &WireContext, me: u16) -> Result<Sensing, WireError> {
         ctx.mission(self.mission_id)?;
-        if self.uav != me {
-            return Err(WireError::Field {
-                field: "uav",
-                value: self.uav.to_string(),
-                allowed: format!("this node's UAV id {me}"),
-            });
-        }
+        ctx.addressed_to(self.uav, me)?;
         let cell = Cell::new(self.x, self.y);
         if !ctx.grid.contains(cell) {
             return Err(WireError::Field {
@@ -427,13 +447,7 @@ impl UavActionMsg {
     pub fn into_action(self, ctx: &WireContext, step: u32) -> Result<(u16, Action), WireError> {
         ctx.mission(self.mission_id)?;
         ctx.uav("uav", self.uav)?;
-        if self.step != step {
-            return Err(WireError::Field {
-                field: "step",
-                value: self.step.to_string(),
-                allowed: format!("the current step {step}"),
-            });
-        }
+        ctx.current_step(self.step, step)?;
         let action = Action::from_index(usize::from(self.action)).ok_or(WireError::Field {
             field: "action",
             value: self.action.to_string(),
@@ -453,20 +467,8 @@ impl InboxMsg {
         step: u32,
     ) -> Result<Vec<MapTilesMsg>, WireError> {
         ctx.mission(self.mission_id)?;
-        if self.uav != me {
-            return Err(WireError::Field {
-                field: "uav",
-                value: self.uav.to_string(),
-                allowed: format!("this node's UAV id {me}"),
-            });
-        }
-        if self.step != step {
-            return Err(WireError::Field {
-                field: "step",
-                value: self.step.to_string(),
-                allowed: format!("the current step {step}"),
-            });
-        }
+        ctx.addressed_to(self.uav, me)?;
+        ctx.current_step(self.step, step)?;
         if self.deltas.len() >= ctx.uavs {
             return Err(WireError::Field {
                 field: "deltas",
@@ -514,13 +516,7 @@ impl TargetStatesMsg {
             value,
             allowed,
         };
-        if self.step != step {
-            return Err(field(
-                "step",
-                self.step.to_string(),
-                format!("the current step {step}"),
-            ));
-        }
+        ctx.current_step(self.step, step)?;
         if self.x.len() != ctx.targets || self.y.len() != ctx.targets {
             return Err(field(
                 "x, y",

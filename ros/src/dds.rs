@@ -134,6 +134,8 @@ pub mod names {
     pub const MISSION: &str = "/argus/mission";
     /// Running metrics (world -> all).
     pub const METRICS: &str = "/world/metrics";
+    /// The same figures as `std_msgs/Float64MultiArray` `[step, eta, sigma, beta]`.
+    pub const SCORE: &str = "/world/score";
     /// Target states (target_sim -> world).
     pub const TARGET_STATES: &str = "/targets/states";
 
@@ -170,6 +172,7 @@ pub fn init_logging() {
         .unwrap_or_else(|_| DEFAULT_LOG_FILTER.into());
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_writer(std::io::stderr)
         .try_init();
 }

@@ -4,9 +4,33 @@ use crate::dds::{self, names, qos};
 use anyhow::{bail, Result};
 use argus_core::MissionConfig;
 use argus_msgs::{MissionMetricsMsg, MissionSpecMsg};
+use clap::Args;
 use futures::StreamExt;
 use ros2_client::{Node, Subscription};
 use std::time::Duration;
+
+/// How long a node following the world waits.
+#[derive(Args, Debug, Clone)]
+pub struct JoinArgs {
+    /// How long to wait for the mission, in seconds.
+    #[arg(long, default_value_t = 60)]
+    pub join_timeout_s: u64,
+    /// Give up when the world has sent nothing for this long, in seconds.
+    #[arg(long, default_value_t = 30)]
+    pub idle_timeout_s: u64,
+}
+
+impl JoinArgs {
+    /// The join timeout.
+    pub fn join_timeout(&self) -> Duration {
+        Duration::from_secs(self.join_timeout_s)
+    }
+
+    /// The idle timeout.
+    pub fn idle_timeout(&self) -> Duration {
+        Duration::from_secs(self.idle_timeout_s)
+    }
+}
 
 /// Waits for the world's mission spec (transient-local, so it arrives even if the world
 /// published it before this node started). Invalid specs are refused, logged, and waited past.

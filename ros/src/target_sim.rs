@@ -15,12 +15,9 @@ use std::time::Duration;
 #[derive(Parser, Debug)]
 #[command(name = "target_sim_node", about = "The targets of an Argus mission.")]
 pub struct TargetSimArgs {
-    /// How long to wait for the mission, in seconds.
-    #[arg(long, default_value_t = 60)]
-    pub join_timeout_s: u64,
-    /// Give up when the world has sent nothing for this long, in seconds.
-    #[arg(long, default_value_t = 30)]
-    pub idle_timeout_s: u64,
+    /// Timeouts.
+    #[command(flatten)]
+    pub join: mission::JoinArgs,
     /// Network interfaces.
     #[command(flatten)]
     pub net: NetworkArgs,
@@ -32,7 +29,7 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
         let context = dds::context(&args.net)?;
         let (mut node, spinner) = dds::node(&context, "/", "target_sim_node")?;
         let (mission_id, config) =
-            mission::join(&mut node, Duration::from_secs(args.join_timeout_s)).await?;
+            mission::join(&mut node, args.join.join_timeout()).await?;
         tracing::info!(mission_id, targets = config.targets, "joined the mission");
         let mut sim = TargetSimRuntime::new(&config, mission_id);
         let states: Publisher<TargetStatesMsg> = {
@@ -51,7 +48,7 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
         };
         publish_ahead(&mut sim, 0)?;
         let mut clock = Box::pin(metrics.async_stream());
-        let idle = Duration::from_secs(args.idle_timeout_s);
+        let idle = args.join.idle_timeout();
         let shutdown = dds::shutdown_signal();
         tokio::pin!(shutdown);
         let outcome = loop {

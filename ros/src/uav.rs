@@ -11,7 +11,6 @@ use argus_runtime::{Counters, UavRuntime};
 use clap::Parser;
 use futures::StreamExt;
 use ros2_client::{Publisher, Subscription};
-use std::time::Duration;
 
 /// Options of `uav_node`.
 #[derive(Parser, Debug)]
@@ -30,12 +29,9 @@ pub struct UavArgs {
     /// How an ONNX policy picks its action from the probabilities.
     #[arg(long, value_enum, default_value_t = Exec::Sample)]
     pub exec: Exec,
-    /// How long to wait for the mission, in seconds.
-    #[arg(long, default_value_t = 60)]
-    pub join_timeout_s: u64,
-    /// Give up when the world has sent nothing for this long, in seconds.
-    #[arg(long, default_value_t = 30)]
-    pub idle_timeout_s: u64,
+    /// Timeouts.
+    #[command(flatten)]
+    pub join: mission::JoinArgs,
     /// Network interfaces.
     #[command(flatten)]
     pub net: NetworkArgs,
@@ -58,7 +54,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         let context = dds::context(&args.net)?;
         let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node")?;
         let (mission_id, config) =
-            mission::join(&mut node, Duration::from_secs(args.join_timeout_s)).await?;
+            mission::join(&mut node, args.join.join_timeout()).await?;
         if u32::from(id) >= config.uavs {
             bail!("--id = {id}: must be below the mission's number of UAVs ({})", config.uavs);
         }
@@ -85,7 +81,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         };
         let mut sensing_in = Box::pin(sensing.async_stream());
         let mut inbox_in = Box::pin(inbox.async_stream());
-        let idle = Duration::from_secs(args.idle_timeout_s);
+        let idle = args.join.idle_timeout();
         let shutdown = dds::shutdown_signal();
         tokio::pin!(shutdown);
         let outcome = loop {

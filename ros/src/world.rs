@@ -3,6 +3,7 @@
 //! metrics every step and writes the report.
 
 use crate::dds::{self, names, qos, NetworkArgs};
+use crate::std_msgs::Float64MultiArray;
 use anyhow::{bail, Context as _, Result};
 use argus_args::ScenarioArgs;
 use argus_msgs::{
@@ -107,11 +108,14 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
             r = drive(&mut runtime, &mut link, pace) => Some(r),
             _ = dds::shutdown_signal() => None,
         };
-        let report = runtime.report();
+        let mut report = runtime.report();
+        if let Some(Ok(step_us)) = &outcome {
+            report.step_us.clone_from(step_us);
+        }
         if let Some(path) = &args.report {
             write_report(&report, path)?;
         }
-        if let Some(Ok(())) = outcome {
+        if let Some(Ok(_)) = outcome {
             // Let the last inboxes reach the UAVs before the participant goes.
             tokio::time::sleep(Duration::from_millis(300)).await;
         }
@@ -119,7 +123,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         drop(world);
         dds::close(node, spinner, context).await;
         match outcome {
-            Some(Ok(())) => Ok(WorldOutcome::Completed(report)),
+            Some(Ok(_)) => Ok(WorldOutcome::Completed(report)),
             Some(Err(e)) => Err(e.into()),
             None => Ok(WorldOutcome::Interrupted(report)),
         }
@@ -144,6 +148,7 @@ fn clock_mission_id() -> u64 {
 struct Endpoints {
     spec: Publisher<MissionSpecMsg>,
     metrics: Publisher<MissionMetricsMsg>,
+    score: Publisher<Float64MultiArray>,
     sensing: Vec<Publisher<SensingMsg>>,
     inbox: Vec<Publisher<InboxMsg>>,
     tiles: Vec<Subscription<MapTilesMsg>>,
@@ -161,6 +166,15 @@ impl Endpoints {
             },
             metrics: {
                 let t = dds::topic::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?;
+                node.create_publisher(&t, None)?
+            },
+            score: {
+                let q = qos::metrics();
+                let t = node.create_topic(
+                    &ros2_client::Name::parse(names::SCORE)?,
+                    Float64MultiArray::type_name(),
+                    &q,
+                )?;
                 node.create_publisher(&t, None)?
             },
             targets: {
@@ -288,6 +302,11 @@ impl WorldLink for DdsLink<'_> {
     }
 
     fn send_metrics(&mut self, msg: MissionMetricsMsg) {
+        let score = Float64MultiArray::labelled(
+            &["step", "eta", "sigma", "beta"],
+            vec![f64::from(msg.step), msg.eta, msg.sigma, msg.beta],
+        );
+        publish(&self.endpoints.score, score, "score");
         publish(&self.endpoints.metrics, msg, "metrics");
     }
 

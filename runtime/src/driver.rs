@@ -65,13 +65,15 @@ pub enum MissionError {
 /// Runs the mission to its end over `link`: at each step the sensing, the tiles (phase 2),
 /// the relayed inboxes, the actions (phase 4), then the world advances and the figures are
 /// published. At the last step the UAVs still sense and exchange tiles, as in the in-process
-/// simulator. Refused messages are counted by the runtime and change nothing.
+/// simulator. Refused messages are counted by the runtime and change nothing. Returns each
+/// step's wall time (sensing sent to world advanced) in microseconds.
 pub async fn drive(
     world: &mut WorldRuntime,
     link: &mut impl WorldLink,
     pace: Pace,
-) -> Result<(), MissionError> {
+) -> Result<Vec<u64>, MissionError> {
     link.send_metrics(world.metrics_msg());
+    let mut step_us = Vec::with_capacity(world.config().steps as usize);
     loop {
         let start = Instant::now();
         let phase_until = |now: Instant| match pace {
@@ -90,7 +92,7 @@ pub async fn drive(
             link.send_inbox(inbox);
         }
         if world.is_done() {
-            return Ok(());
+            return Ok(step_us);
         }
         collect(world, link, phase_until(Instant::now()), |w| {
             w.all_actions_in() && w.targets_ready()
@@ -108,7 +110,12 @@ pub async fn drive(
                 step: world.step() + 1,
             });
         }
-        link.send_metrics(world.metrics_msg());
+        step_us.push(start.elapsed().as_micros() as u64);
+        let figures = world.metrics_msg();
+        if figures.step % 50 == 0 {
+            tracing::info!(step = figures.step, eta = figures.eta, "progress");
+        }
+        link.send_metrics(figures);
         if let Pace::RealTime { period } = pace {
             let end = start + period;
             while let Some(msg) = link.recv(end).await {

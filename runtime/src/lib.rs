@@ -100,6 +100,10 @@ pub struct MissionReport {
     pub deliveries: Vec<Delivery>,
     /// Payload bytes of the tiles every UAV published, summed over UAVs and steps.
     pub published_bytes: u64,
+    /// Wall time of each step (sensing sent to world advanced), microseconds; filled by the
+    /// node that drove the mission.
+    #[serde(default)]
+    pub step_us: Vec<u64>,
 }
 
 /// The world node's state: truth, clock, relay, and what it has received this step.
@@ -199,13 +203,7 @@ impl WorldRuntime {
         let step = self.world.step();
         let bytes = msg.payload_bytes();
         let result = msg.into_delta(&self.ctx, step).and_then(|d| {
-            if d.step != step {
-                return Err(WireError::Field {
-                    field: "step",
-                    value: d.step.to_string(),
-                    allowed: format!("the current step {step}"),
-                });
-            }
+            self.ctx.current_step(d.step, step)?;
             self.relay.accept(&d, step)?;
             self.tiles_in[d.from as usize] = true;
             self.absent[d.from as usize] = false;
@@ -400,6 +398,7 @@ impl WorldRuntime {
             tracks: self.tracks.clone(),
             deliveries: self.deliveries.clone(),
             published_bytes: self.published_bytes,
+            step_us: Vec::new(),
         }
     }
 

@@ -1,0 +1,67 @@
+"""A real ROS 2 stack (rclpy on Fast DDS, from the pip ros-kilted wheels) looking at a running
+Argus mission: the nodes it lists, the topics with their types, and the score it receives.
+
+Run inside the mission's network namespace. Prints one JSON object and exits 0 when it has
+seen every node (world_node, target_sim_node, uav_node in /uav_0../uav_{N-1}), the topics with
+their types, and at least three /world/score messages; exits 1 (with what is missing) after
+the timeout otherwise.
+Usage: rclpy_probe.py UAVS [TIMEOUT_S]
+"""
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+uavs = int(sys.argv[1])
+timeout = float(sys.argv[2]) if len(sys.argv) > 2 else 30.0
+
+want_nodes = {("/", "world_node"), ("/", "target_sim_node")} | {
+    (f"/uav_{i}", "uav_node") for i in range(uavs)
+}
+want_topics = {
+    "/argus/mission": "argus_msgs/msg/MissionSpec",
+    "/world/metrics": "argus_msgs/msg/MissionMetrics",
+    "/world/score": "std_msgs/msg/Float64MultiArray",
+    "/targets/states": "argus_msgs/msg/TargetStates",
+}
+for i in range(uavs):
+    want_topics[f"/uav_{i}/sensing"] = "argus_msgs/msg/Sensing"
+    want_topics[f"/uav_{i}/inbox"] = "argus_msgs/msg/Inbox"
+    want_topics[f"/uav_{i}/map_tiles"] = "argus_msgs/msg/MapTiles"
+    want_topics[f"/uav_{i}/action"] = "argus_msgs/msg/UavAction"
+
+rclpy.init()
+node = rclpy.create_node("argus_probe")
+scores = []
+qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+node.create_subscription(Float64MultiArray, "/world/score", lambda m: scores.append(list(m.data)), qos)
+
+seen_nodes, seen_topics = set(), {}
+deadline = time.monotonic() + timeout
+while time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.1)
+    seen_nodes |= {(ns, n) for n, ns in node.get_node_names_and_namespaces()}
+    for name, types in node.get_topic_names_and_types():
+        seen_topics[name] = types
+    topics_ok = all(t in seen_topics.get(n, []) for n, t in want_topics.items())
+    if want_nodes <= seen_nodes and topics_ok and len(scores) >= 3:
+        break
+
+missing_nodes = sorted(f"{ns.rstrip('/')}/{n}" for ns, n in want_nodes - seen_nodes)
+missing_topics = sorted(
+    f"{n} ({t})" for n, t in want_topics.items() if t not in seen_topics.get(n, [])
+)
+result = {
+    "nodes": sorted(f"{ns.rstrip('/')}/{n}" for ns, n in seen_nodes),
+    "topics": {n: seen_topics[n] for n in sorted(seen_topics)},
+    "scores": scores[:5],
+    "missing_nodes": missing_nodes,
+    "missing_topics": missing_topics,
+}
+print(json.dumps(result))
+node.destroy_node()
+rclpy.shutdown()
+sys.exit(0 if not missing_nodes and not missing_topics and len(scores) >= 3 else 1)

@@ -1,0 +1,361 @@
+//! System tests of the distributed runtime: world_node, target_sim_node and 5 uav_node
+//! processes, each a separate process, talking DDS inside a private network namespace
+//! (launch_scripts/netns.sh; needs root and iproute2, as in CI).
+//!
+//! - a mission completes and its metrics and UAV tracks equal the in-process simulator's, for
+//!   Random, PAMTS and the shipped ONNX policy;
+//! - no UAV ever receives tiles from a peer at or beyond d_c (the world's relay record);
+//! - a uav_node killed mid-mission does not stop the mission, and its absence is in the report;
+//! - a real ROS 2 stack (rclpy from the pip wheels) lists the nodes and typed topics and
+//!   receives the score.
+
+use argus_args::{Exec, PolicyArg};
+use argus_core::{Mission, MissionConfig};
+use argus_runtime::MissionReport;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+const UAVS: usize = 5;
+const SEED: u64 = 11;
+
+fn repo() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn bin(name: &str) -> PathBuf {
+    let world = PathBuf::from(env!("CARGO_BIN_EXE_world_node"));
+    world.with_file_name(name)
+}
+
+fn bin_dir() -> PathBuf {
+    bin("world_node").parent().unwrap().to_path_buf()
+}
+
+fn run_dir(name: &str) -> PathBuf {
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("swarm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn netns_name(name: &str) -> String {
+    format!("argus-t{}-{name}", std::process::id())
+}
+
+fn read_report(dir: &Path) -> MissionReport {
+    let path = dir.join("report.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("no report at {}: {e}", path.display()));
+    serde_json::from_str(&text).expect("the report parses")
+}
+
+/// Runs a whole mission with launch_scripts/mission.sh and returns its report.
+fn launch(name: &str, policy: &str, world_opts: &[&str]) -> MissionReport {
+    let dir = run_dir(name);
+    let out = Command::new(repo().join("launch_scripts/mission.sh"))
+        .current_dir(repo())
+        .args(["--uavs", &UAVS.to_string(), "--policy", policy])
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .arg("--out")
+        .arg(&dir)
+        .args([
+            "--netns",
+            &netns_name(name),
+            "--",
+            "--seed",
+            &SEED.to_string(),
+        ])
+        .args(world_opts)
+        .output()
+        .expect("launch_scripts/mission.sh runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "mission {name} failed: {}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("completed: 200 steps"),
+        "the script prints the metrics: {stdout}"
+    );
+    read_report(&dir)
+}
+
+fn in_process(config: &MissionConfig, policy: &str) -> argus_core::Episode {
+    let policy: PolicyArg = policy.parse().unwrap();
+    let loaded = policy.load(Exec::Sample).unwrap();
+    Mission::run(config.clone(), &loaded).unwrap()
+}
+
+fn expected_config() -> MissionConfig {
+    MissionConfig {
+        uavs: UAVS as u32,
+        seed: SEED,
+        ..MissionConfig::default()
+    }
+}
+
+fn pamts_report() -> &'static MissionReport {
+    static REPORT: OnceLock<MissionReport> = OnceLock::new();
+    REPORT.get_or_init(|| launch("pamts", "pamts", &[]))
+}
+
+fn assert_equals_in_process(report: &MissionReport, policy: &str) {
+    assert_eq!(
+        report.config,
+        expected_config(),
+        "{policy}: the mission the world ran"
+    );
+    let reference = in_process(&report.config, policy);
+    assert_eq!(report.steps_run, report.config.steps);
+    assert_eq!(
+        report.tracks, reference.tracks,
+        "{policy}: UAV tracks differ"
+    );
+    assert_eq!(
+        report.metrics, reference.metrics,
+        "{policy}: metrics differ"
+    );
+    let c = &report.counters;
+    assert!(
+        c.missed_actions
+            .iter()
+            .chain(&c.missed_tiles)
+            .all(|&n| n == 0),
+        "{c:?}"
+    );
+    assert_eq!(c.foreign + c.stale + c.malformed, 0, "{c:?}");
+}
+
+#[test]
+fn distributed_missions_equal_the_in_process_runs() {
+    assert_equals_in_process(pamts_report(), "pamts");
+    assert_equals_in_process(&launch("random", "random", &[]), "random");
+    let onnx = format!("onnx:{}", repo().join("models/policy.onnx").display());
+    assert_equals_in_process(&launch("onnx", &onnx, &[]), &onnx);
+}
+
+#[test]
+fn no_uav_receives_tiles_from_beyond_comm_range() {
+    let report = pamts_report();
+    let d_c = report.config.comm_range;
+    assert!(
+        report.deliveries.len() > 100,
+        "the mission must exercise the radio: {} deliveries",
+        report.deliveries.len()
+    );
+    for d in &report.deliveries {
+        assert!(
+            d.distance < d_c,
+            "{d:?}: delivered at or beyond d_c = {d_c}"
+        );
+        let (r, s) = (d.receiver as usize, d.sender as usize);
+        let cells = &report.tracks[d.step as usize];
+        assert_eq!(
+            cells[r].dist(cells[s]),
+            d.distance,
+            "the record matches the tracks"
+        );
+    }
+    // And every pair in range at a step got a delivery: filtering, not silence.
+    let in_range: usize = report
+        .tracks
+        .iter()
+        .map(|cells| {
+            let mut n = 0;
+            for (i, a) in cells.iter().enumerate() {
+                for (j, b) in cells.iter().enumerate() {
+                    n += usize::from(i != j && a.dist(*b) < d_c);
+                }
+            }
+            n
+        })
+        .sum();
+    assert_eq!(report.deliveries.len(), in_range);
+}
+
+/// The nodes of one mission, started one by one inside a namespace of their own.
+struct Swarm {
+    netns: String,
+    children: Vec<(String, Child)>,
+    dir: PathBuf,
+}
+
+impl Swarm {
+    fn new(name: &str) -> Self {
+        let netns = netns_name(name);
+        let status = Command::new(repo().join("launch_scripts/netns.sh"))
+            .args(["create", &netns])
+            .status()
+            .unwrap();
+        assert!(
+            status.success(),
+            "cannot create network namespace {netns} (root and iproute2 needed)"
+        );
+        Self {
+            netns,
+            children: Vec::new(),
+            dir: run_dir(name),
+        }
+    }
+
+    fn spawn(&mut self, name: &str, program: &Path, args: &[&str]) {
+        let log = std::fs::File::create(self.dir.join(format!("{name}.log"))).unwrap();
+        let child = Command::new("ip")
+            .args(["netns", "exec", &self.netns])
+            .arg(program)
+            .args(args)
+            .current_dir(repo())
+            .stdout(Stdio::piped())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        self.children.push((name.to_owned(), child));
+    }
+
+    fn child(&mut self, name: &str) -> &mut Child {
+        &mut self.children.iter_mut().find(|(n, _)| n == name).unwrap().1
+    }
+}
+
+impl Drop for Swarm {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = Command::new(repo().join("launch_scripts/netns.sh"))
+            .args(["delete", &self.netns])
+            .status();
+    }
+}
+
+/// Waits until `log` has a line containing `needle`.
+fn wait_for_line(log: &Path, needle: &str, timeout: Duration) {
+    let until = Instant::now() + timeout;
+    while Instant::now() < until {
+        if let Ok(f) = std::fs::File::open(log) {
+            if BufReader::new(f)
+                .lines()
+                .map_while(Result::ok)
+                .any(|l| l.contains(needle))
+            {
+                return;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("{} never logged {needle:?}", log.display());
+}
+
+#[test]
+fn a_killed_uav_node_does_not_stop_the_mission() {
+    let mut swarm = Swarm::new("kill");
+    let report = swarm.dir.join("report.json");
+    let uavs = UAVS.to_string();
+    let seed = SEED.to_string();
+    swarm.spawn(
+        "world_node",
+        &bin("world_node"),
+        &[
+            "--set",
+            &format!("uavs={uavs}"),
+            "--seed",
+            &seed,
+            "--deadline-ms",
+            "500",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+    );
+    swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
+    for i in 0..UAVS {
+        swarm.spawn(
+            &format!("uav_{i}"),
+            &bin("uav_node"),
+            &["--id", &i.to_string(), "--policy", "pamts"],
+        );
+    }
+    // Kill UAV 2 (SIGKILL: no goodbye) once the mission is under way.
+    wait_for_line(
+        &swarm.dir.join("world_node.log"),
+        "step=50",
+        Duration::from_secs(60),
+    );
+    swarm.child("uav_2").kill().unwrap();
+    let status = swarm.child("world_node").wait().unwrap();
+    assert!(status.success(), "world_node: {status}");
+    let r = read_report(&swarm.dir);
+    assert_eq!(r.steps_run, r.config.steps, "the mission ran to its end");
+    let c = &r.counters;
+    assert!(
+        c.missed_actions[2] > 0 && c.missed_tiles[2] > 0,
+        "UAV 2's absence is counted: {c:?}"
+    );
+    assert!(
+        c.missed_actions[2] <= 200 - 50,
+        "it was present until the kill: {c:?}"
+    );
+    for (i, (&a, &t)) in c.missed_actions.iter().zip(&c.missed_tiles).enumerate() {
+        if i != 2 {
+            assert_eq!((a, t), (0, 0), "UAV {i} missed nothing");
+        }
+    }
+    let last = r.tracks.len() - 1;
+    let gone = last - c.missed_actions[2] as usize;
+    assert!(
+        r.tracks[gone..].iter().all(|t| t[2] == r.tracks[gone][2]),
+        "a dead UAV stays where it is"
+    );
+}
+
+#[test]
+fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
+    let python = repo().join(".venv/bin/python");
+    assert!(
+        python.exists(),
+        "scripts/setup.sh installs rclpy into .venv"
+    );
+    let mut swarm = Swarm::new("rclpy");
+    let uavs = UAVS.to_string();
+    // Real-time at 50 Hz, so that the mission outlasts the probe's discovery.
+    swarm.spawn(
+        "world_node",
+        &bin("world_node"),
+        &["--set", &format!("uavs={uavs}"), "--rate-hz", "50"],
+    );
+    swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
+    for i in 0..UAVS {
+        swarm.spawn(
+            &format!("uav_{i}"),
+            &bin("uav_node"),
+            &["--id", &i.to_string(), "--policy", "random"],
+        );
+    }
+    let probe = repo().join("tests/ros/rclpy_probe.py");
+    swarm.spawn(
+        "rclpy_probe",
+        &python,
+        &[probe.to_str().unwrap(), &uavs, "30"],
+    );
+    let mut probe = swarm.children.pop().unwrap().1;
+    let status = probe.wait().unwrap();
+    let mut out = String::new();
+    std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
+    assert!(status.success(), "the probe saw everything: {out}");
+    let seen: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let nodes = seen["nodes"].as_array().unwrap();
+    assert!(nodes.iter().any(|n| n == "/uav_4/uav_node"), "{nodes:?}");
+    let score = &seen["scores"][0];
+    assert_eq!(
+        score.as_array().unwrap().len(),
+        4,
+        "[step, eta, sigma, beta]: {score}"
+    );
+}
