@@ -86,7 +86,8 @@ start target_sim_node "$bin_dir/target_sim_node" "${interfaces[@]}"
 for ((i = 0; i < uavs; i++)); do
   start "uav_$i" "$bin_dir/uav_node" --id "$i" --policy "$policy" "${interfaces[@]}"
 done
-echo "mission.sh: $uavs UAVs, policy $policy, namespace ${host/0/$netns}, logs in $out" >&2
+where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
+echo "mission.sh: $uavs UAVs, policy $policy, in $where, logs in $out" >&2
 
 status=0
 wait "$world_pid" || status=$?

@@ -359,3 +359,34 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
         "[step, eta, sigma, beta]: {score}"
     );
 }
+
+#[test]
+fn a_mission_whose_nodes_fail_exits_non_zero_naming_them() {
+    let dir = run_dir("fail");
+    let out = Command::new(repo().join("launch_scripts/mission.sh"))
+        .current_dir(repo())
+        .args(["--uavs", "2", "--policy", "onnx:/nonexistent/policy.onnx"])
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .arg("--out")
+        .arg(&dir)
+        .args([
+            "--netns",
+            &netns_name("fail"),
+            "--",
+            "--join-timeout-s",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "the mission cannot run: {stderr}");
+    assert!(
+        stderr.contains("did not join within 3 s: uav_node 0 (/uav_0), uav_node 1 (/uav_1)"),
+        "the world names the missing nodes: {stderr}"
+    );
+    assert!(
+        stderr.contains("uav_0 failed") && stderr.contains("cannot load ONNX policy"),
+        "the script names the failing node and why: {stderr}"
+    );
+}
