@@ -5,11 +5,13 @@
 //! argus sweep --figure 7|8|9|10 [--policies a,b] [--episodes 50] [--out DIR] [scenario options]
 //! argus train [--episodes 3000] [PPO flags] [--out runs/train] [--resume]
 //! argus export [--run runs/train] [--out models/policy.onnx]
+//! argus render [--policy P] [--uav K] [--out DIR] [scenario options]
 //! ```
 
 mod eval;
 mod export;
 mod plot;
+mod render;
 mod sweep;
 mod train;
 
@@ -33,6 +35,8 @@ enum Command {
     Train(Box<train::TrainArgs>),
     /// Export a training run's policy as ONNX, evaluate it through ONNX Runtime, write metadata.
     Export(export::ExportArgs),
+    /// Draw one episode as an animated GIF and PNG frames.
+    Render(Box<render::RenderArgs>),
 }
 
 fn main() {
@@ -42,6 +46,7 @@ fn main() {
         Command::Sweep(args) => sweep::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Export(args) => export::run(&args),
+        Command::Render(args) => render::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -310,3 +310,58 @@ fn the_shipped_policy_loads_and_runs() {
     let eta = v["eta"]["mean"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&eta), "{v}");
 }
+
+#[test]
+fn render_writes_an_animated_gif_and_png_frames() {
+    let out = std::env::temp_dir().join(format!("argus-render-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = argus(&[
+        "render",
+        "--policy",
+        "pamts",
+        "--set",
+        "steps=12",
+        "--set",
+        "grid_length=20",
+        "--set",
+        "grid_width=16",
+        "--every",
+        "2",
+        "--png-every",
+        "5",
+        "--cell-px",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Steps 0, 2, ..., 12 in the GIF; 0, 5, 10 and the last step as PNGs.
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::RGBA);
+    let mut d = opts
+        .read_info(std::fs::File::open(out.join("episode.gif")).unwrap())
+        .unwrap();
+    assert_eq!((d.width(), d.height()), (20 * 6, 16 * 6 + 24));
+    let mut frames = 0;
+    while d.read_next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, 7);
+    for s in [0, 5, 10, 12] {
+        let png = out.join(format!("frame_{s:04}.png"));
+        let bytes = std::fs::read(&png).unwrap_or_else(|_| panic!("{} missing", png.display()));
+        assert_eq!(&bytes[1..4], b"PNG");
+    }
+    let bad = argus(&[
+        "render",
+        "--policy",
+        "pamts",
+        "--uav",
+        "9",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("--uav = 9: must be below the mission's number of UAVs (5)"));
+    std::fs::remove_dir_all(&out).unwrap();
+}
