@@ -390,3 +390,98 @@ fn a_mission_whose_nodes_fail_exits_non_zero_naming_them() {
         "the script names the failing node and why: {stderr}"
     );
 }
+
+#[test]
+fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
+    let dir = run_dir("record");
+    let mcap = dir.join("mission.mcap");
+    let out = Command::new(repo().join("launch_scripts/mission.sh"))
+        .current_dir(repo())
+        .args(["--uavs", &UAVS.to_string(), "--policy", "pamts"])
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .arg("--out")
+        .arg(&dir)
+        .args([
+            "--netns",
+            &netns_name("record"),
+            "--",
+            "--set",
+            "steps=40",
+            "--record",
+        ])
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let check = Command::new(repo().join(".venv/bin/python"))
+        .arg(repo().join("tests/ros/mcap_check.py"))
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let seen: serde_json::Value = serde_json::from_slice(&check.stdout).unwrap();
+    let topics = seen["topics"].as_object().unwrap();
+    let count = |t: &str| topics.get(t).map_or(0, |v| v["count"].as_u64().unwrap());
+    // 40 steps: 41 states (0..=40) of the world; 40 actions and target states (1..=40).
+    let mut expected = vec![
+        ("/argus/mission".to_owned(), "argus_msgs/msg/MissionSpec", 1),
+        (
+            "/world/metrics".to_owned(),
+            "argus_msgs/msg/MissionMetrics",
+            41,
+        ),
+        (
+            "/world/score".to_owned(),
+            "std_msgs/msg/Float64MultiArray",
+            41,
+        ),
+        (
+            "/world/markers".to_owned(),
+            "visualization_msgs/msg/MarkerArray",
+            41,
+        ),
+        (
+            "/targets/states".to_owned(),
+            "argus_msgs/msg/TargetStates",
+            40,
+        ),
+    ];
+    for i in 0..UAVS {
+        expected.push((format!("/uav_{i}/sensing"), "argus_msgs/msg/Sensing", 41));
+        expected.push((format!("/uav_{i}/map_tiles"), "argus_msgs/msg/MapTiles", 41));
+        expected.push((format!("/uav_{i}/inbox"), "argus_msgs/msg/Inbox", 41));
+        expected.push((format!("/uav_{i}/action"), "argus_msgs/msg/UavAction", 40));
+        expected.push((
+            format!("/uav_{i}/pose"),
+            "geometry_msgs/msg/PoseStamped",
+            41,
+        ));
+        expected.push((format!("/uav_{i}/map"), "nav_msgs/msg/OccupancyGrid", 40));
+    }
+    assert_eq!(topics.len(), expected.len(), "{topics:?}");
+    for (topic, schema, n) in &expected {
+        assert_eq!(topics[topic]["schema"], *schema, "{topic}");
+        assert_eq!(count(topic), *n, "{topic}");
+    }
+    // One message of every type decoded (and re-encoded to the same bytes) by rosbags from the
+    // schemas in the file, which are the interface package's .msg files.
+    let decoded = seen["decoded"].as_object().unwrap();
+    assert_eq!(decoded.len(), 11, "{decoded:?}");
+    assert_eq!(
+        decoded["argus_msgs/msg/MissionMetrics"]["fields"]["step"],
+        0
+    );
+    assert_eq!(
+        decoded["nav_msgs/msg/OccupancyGrid"]["fields"]["data"],
+        "<2500 items>"
+    );
+}

@@ -266,13 +266,13 @@ fn render_episode(
             trails.pop_front();
         }
         let last = mission.is_done();
-        if frame.step % args.every == 0 || last {
+        if frame.step.is_multiple_of(args.every) || last {
             draw(&root, &frame, &trails, cfg, focus, args.cell_px, args.fade)?;
             root.present()
                 .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", gif.display()))?;
             frames += 1;
         }
-        if (args.png_every > 0 && frame.step % args.png_every == 0) || last {
+        if (args.png_every > 0 && frame.step.is_multiple_of(args.png_every)) || last {
             let path = args.out.join(format!("frame_{:04}.png", frame.step));
             let png = BitMapBackend::new(&path, size).into_drawing_area();
             draw(&png, &frame, &trails, cfg, focus, args.cell_px, args.fade)?;

@@ -3,3 +3,5 @@
 # (argus_core::MissionConfig: the fields of a scenario file).
 uint64 mission_id
 string config_json
+# Visualization topics (markers, poses, maps) every this many steps; 0: none.
+uint32 viz_every

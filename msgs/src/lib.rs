@@ -127,38 +127,26 @@ pub struct MissionSpecMsg {
     pub mission_id: u64,
     /// The [`MissionConfig`] as JSON.
     pub config_json: String,
+    /// Visualization topics every this many steps (0: none).
+    pub viz_every: u32,
 }
 
-/// The ROS 2 type name of a wire type (`argus_msgs/msg/<NAME>`).
-pub trait WireType {
-    /// The interface package.
-    const PACKAGE: &'static str = "argus_msgs";
-    /// The message name, as its `.msg` file.
-    const NAME: &'static str;
+#[cfg(feature = "ros2")]
+macro_rules! ros2_messages {
+    ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
 }
 
-macro_rules! wire_types {
-    ($($t:ty => $name:literal),* $(,)?) => {
-        $(
-            impl WireType for $t {
-                const NAME: &'static str = $name;
-            }
-            #[cfg(feature = "ros2")]
-            impl ros2_client::Message for $t {}
-        )*
-    };
-}
-
-wire_types! {
-    SightingMsg => "Sighting",
-    MapTilesMsg => "MapTiles",
-    SensingMsg => "Sensing",
-    UavActionMsg => "UavAction",
-    TargetStatesMsg => "TargetStates",
-    MissionMetricsMsg => "MissionMetrics",
-    InboxMsg => "Inbox",
-    MissionSpecMsg => "MissionSpec",
-}
+#[cfg(feature = "ros2")]
+ros2_messages!(
+    SightingMsg,
+    MapTilesMsg,
+    SensingMsg,
+    UavActionMsg,
+    TargetStatesMsg,
+    MissionMetricsMsg,
+    InboxMsg,
+    MissionSpecMsg
+);
 
 /// Why an incoming message was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -482,10 +470,11 @@ impl InboxMsg {
 
 impl MissionSpecMsg {
     /// The wire form of a mission.
-    pub fn new(mission_id: u64, config: &MissionConfig) -> Self {
+    pub fn new(mission_id: u64, config: &MissionConfig, viz_every: u32) -> Self {
         Self {
             mission_id,
             config_json: serde_json::to_string(config).expect("a MissionConfig is plain data"),
+            viz_every,
         }
     }
 

@@ -1,12 +1,12 @@
 //! DDS plumbing shared by the nodes: the participant (domain from `ROS_DOMAIN_ID`, the
 //! interfaces chosen explicitly), the node, the topics and their QoS, logging and signals.
 
+use crate::std_types::RosType;
 use anyhow::{bail, Context as _, Result};
-use argus_msgs::WireType;
 use clap::Args;
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
 use ros2_client::qos::{Durability, History};
-use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
+use ros2_client::{Context, Name, Node, NodeName, NodeOptions, QosProfile};
 use std::net::{IpAddr, Ipv4Addr};
 
 /// The highest domain id ROS 2 accepts on Linux.
@@ -110,6 +110,12 @@ pub mod qos {
         QosProfile::publisher_default().history(History::KeepLast { depth: 16 })
     }
 
+    /// Visualization (markers, poses, maps): reliable, volatile, the latest few; they are
+    /// decimated so that they never hold up the lockstep.
+    pub fn viz() -> QosProfile {
+        QosProfile::publisher_default().history(History::KeepLast { depth: 4 })
+    }
+
     /// Target states, published ahead of the world: reliable, transient-local, deep enough
     /// for the whole look-ahead.
     pub fn target_states() -> QosProfile {
@@ -122,9 +128,9 @@ pub mod qos {
 }
 
 /// The topic `name` (absolute, e.g. `/uav_0/sensing`) of wire type `T`.
-pub fn topic<T: WireType>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic> {
+pub fn topic<T: RosType>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic> {
     let parsed = Name::parse(name).with_context(|| format!("bad topic name {name}"))?;
-    node.create_topic(&parsed, MessageTypeName::new(T::PACKAGE, T::NAME), qos)
+    node.create_topic(&parsed, T::type_name(), qos)
         .with_context(|| format!("cannot create topic {name}"))
 }
 
@@ -138,6 +144,18 @@ pub mod names {
     pub const SCORE: &str = "/world/score";
     /// Target states (target_sim -> world).
     pub const TARGET_STATES: &str = "/targets/states";
+
+    /// World markers (`visualization_msgs/MarkerArray`).
+    pub const MARKERS: &str = "/world/markers";
+
+    /// World -> all: UAV `id`'s pose (`geometry_msgs/PoseStamped`).
+    pub fn pose(id: u16) -> String {
+        format!("/uav_{id}/pose")
+    }
+    /// UAV `id`'s merged cell-recency map (`nav_msgs/OccupancyGrid`).
+    pub fn map(id: u16) -> String {
+        format!("/uav_{id}/map")
+    }
 
     /// The namespace of UAV `id`.
     pub fn uav_ns(id: u16) -> String {

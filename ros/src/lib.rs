@@ -14,7 +14,9 @@
 
 pub mod dds;
 pub mod mission;
-pub mod std_msgs;
+pub mod record;
+pub mod std_types;
 pub mod target_sim;
 pub mod uav;
+pub mod viz;
 pub mod world;

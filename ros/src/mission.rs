@@ -32,9 +32,20 @@ impl JoinArgs {
     }
 }
 
+/// The mission a node joined.
+#[derive(Clone, Debug)]
+pub struct Joined {
+    /// Its id.
+    pub mission_id: u64,
+    /// Its configuration.
+    pub config: MissionConfig,
+    /// Visualization every this many steps (0: none).
+    pub viz_every: u32,
+}
+
 /// Waits for the world's mission spec (transient-local, so it arrives even if the world
 /// published it before this node started). Invalid specs are refused, logged, and waited past.
-pub async fn join(node: &mut Node, timeout: Duration) -> Result<(u64, MissionConfig)> {
+pub async fn join(node: &mut Node, timeout: Duration) -> Result<Joined> {
     let topic = dds::topic::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
     let sub: Subscription<MissionSpecMsg> = node.create_subscription(&topic, None)?;
     let mut specs = std::pin::pin!(sub.async_stream());
@@ -42,7 +53,11 @@ pub async fn join(node: &mut Node, timeout: Duration) -> Result<(u64, MissionCon
         while let Some(r) = specs.next().await {
             match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| {
                 m.config()
-                    .map(|c| (m.mission_id, c))
+                    .map(|config| Joined {
+                        mission_id: m.mission_id,
+                        config,
+                        viz_every: m.viz_every,
+                    })
                     .map_err(|e| e.to_string())
             }) {
                 Ok(joined) => return Some(joined),

@@ -28,8 +28,9 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
         let (mut node, spinner) = dds::node(&context, "/", "target_sim_node")?;
-        let (mission_id, config) =
-            mission::join(&mut node, args.join.join_timeout()).await?;
+        let mission::Joined {
+            mission_id, config, ..
+        } = mission::join(&mut node, args.join.join_timeout()).await?;
         tracing::info!(mission_id, targets = config.targets, "joined the mission");
         let mut sim = TargetSimRuntime::new(&config, mission_id);
         let states: Publisher<TargetStatesMsg> = {

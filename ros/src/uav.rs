@@ -3,6 +3,8 @@
 
 use crate::dds::{self, names, qos, NetworkArgs};
 use crate::mission;
+use crate::std_types::{OccupancyGrid, Time};
+use crate::viz;
 use anyhow::{anyhow, bail, Context as _, Result};
 use argus_args::{Exec, PolicyArg};
 use argus_core::PolicyFactory;
@@ -53,8 +55,11 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
         let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node")?;
-        let (mission_id, config) =
-            mission::join(&mut node, args.join.join_timeout()).await?;
+        let mission::Joined {
+            mission_id,
+            config,
+            viz_every,
+        } = mission::join(&mut node, args.join.join_timeout()).await?;
         if u32::from(id) >= config.uavs {
             bail!("--id = {id}: must be below the mission's number of UAVs ({})", config.uavs);
         }
@@ -77,6 +82,10 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         };
         let action: Publisher<UavActionMsg> = {
             let t = dds::topic::<UavActionMsg>(&node, &names::action(id), &step_qos)?;
+            node.create_publisher(&t, None)?
+        };
+        let map: Publisher<OccupancyGrid> = {
+            let t = dds::topic::<OccupancyGrid>(&node, &names::map(id), &qos::viz())?;
             node.create_publisher(&t, None)?
         };
         let mut sensing_in = Box::pin(sensing.async_stream());
@@ -110,6 +119,12 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                                 if let Err(e) = action.publish(out) {
                                     break Err(anyhow!("cannot publish the action: {e:?}"));
                                 }
+                                if viz_every > 0 && step.is_multiple_of(viz_every) {
+                                    let grid = viz::recency_map(uav.agent().knowledge(), step, Time::now());
+                                    if let Err(e) = map.publish(grid) {
+                                        tracing::warn!("cannot publish the map: {e:?}");
+                                    }
+                                }
                             }
                             Err(e) => tracing::warn!("refused an inbox: {e}"),
                         }
@@ -125,7 +140,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
             }
         };
         drop((sensing_in, inbox_in));
-        drop((sensing, inbox, tiles, action));
+        drop((sensing, inbox, tiles, action, map));
         dds::close(node, spinner, context).await;
         outcome
     })

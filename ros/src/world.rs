@@ -3,7 +3,9 @@
 //! metrics every step and writes the report.
 
 use crate::dds::{self, names, qos, NetworkArgs};
-use crate::std_msgs::Float64MultiArray;
+use crate::record::Recorder;
+use crate::std_types::{Float64MultiArray, MarkerArray, OccupancyGrid, PoseStamped, RosType, Time};
+use crate::viz::{self, Trails};
 use anyhow::{bail, Context as _, Result};
 use argus_args::ScenarioArgs;
 use argus_msgs::{
@@ -43,6 +45,13 @@ pub struct WorldArgs {
     /// Write the report (metrics, counters, tracks, relay record) as JSON here.
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Publish the visualization topics (`/world/markers`, `/uav_N/pose`, and each UAV's
+    /// `/uav_N/map`) every this many steps; 0: none. They never hold up the lockstep.
+    #[arg(long, default_value_t = 1)]
+    pub viz_every: u32,
+    /// Record every topic of the mission (CDR with the `.msg` schemas) into this MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
     /// Network interfaces.
     #[command(flatten)]
     pub net: NetworkArgs,
@@ -84,10 +93,15 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
         let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
-        let world = Endpoints::new(&mut node, config.uavs as u16)?;
+        let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
+        let world = Endpoints::new(&mut node, config.uavs as u16, recorder.is_some())?;
+        let spec = MissionSpecMsg::new(mission_id, &config, args.viz_every);
+        if let Some(r) = &mut recorder {
+            r.record(names::MISSION, &spec, Time::now().nanos())?;
+        }
         world
             .spec
-            .publish(MissionSpecMsg::new(mission_id, &config))
+            .publish(spec)
             .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
         tracing::info!(
             mission_id,
@@ -103,6 +117,9 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         let mut link = DdsLink {
             endpoints: &world,
             events: world.events(),
+            viz_every: args.viz_every,
+            trails: Trails::default(),
+            recorder,
         };
         let outcome = tokio::select! {
             r = drive(&mut runtime, &mut link, pace) => Some(r),
@@ -118,6 +135,10 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         if let Some(Ok(_)) = outcome {
             // Let the last inboxes reach the UAVs before the participant goes.
             tokio::time::sleep(Duration::from_millis(300)).await;
+        }
+        if let Some(r) = link.recorder.take() {
+            let n = r.finish()?;
+            tracing::info!(messages = n, "recording written");
         }
         drop(link);
         drop(world);
@@ -154,10 +175,14 @@ struct Endpoints {
     tiles: Vec<Subscription<MapTilesMsg>>,
     actions: Vec<Subscription<UavActionMsg>>,
     targets: Subscription<TargetStatesMsg>,
+    markers: Publisher<MarkerArray>,
+    poses: Vec<Publisher<PoseStamped>>,
+    /// The UAVs' recency maps, subscribed only to be recorded.
+    maps: Vec<Subscription<OccupancyGrid>>,
 }
 
 impl Endpoints {
-    fn new(node: &mut Node, uavs: u16) -> Result<Self> {
+    fn new(node: &mut Node, uavs: u16, recording: bool) -> Result<Self> {
         let step = qos::per_step();
         let mut this = Self {
             spec: {
@@ -169,12 +194,7 @@ impl Endpoints {
                 node.create_publisher(&t, None)?
             },
             score: {
-                let q = qos::metrics();
-                let t = node.create_topic(
-                    &ros2_client::Name::parse(names::SCORE)?,
-                    Float64MultiArray::type_name(),
-                    &q,
-                )?;
+                let t = dds::topic::<Float64MultiArray>(node, names::SCORE, &qos::metrics())?;
                 node.create_publisher(&t, None)?
             },
             targets: {
@@ -182,10 +202,16 @@ impl Endpoints {
                 let t = dds::topic::<TargetStatesMsg>(node, names::TARGET_STATES, &q)?;
                 node.create_subscription(&t, None)?
             },
+            markers: {
+                let t = dds::topic::<MarkerArray>(node, names::MARKERS, &qos::viz())?;
+                node.create_publisher(&t, None)?
+            },
             sensing: Vec::new(),
             inbox: Vec::new(),
             tiles: Vec::new(),
             actions: Vec::new(),
+            poses: Vec::new(),
+            maps: Vec::new(),
         };
         for i in 0..uavs {
             let t = dds::topic::<SensingMsg>(node, &names::sensing(i), &step)?;
@@ -196,6 +222,12 @@ impl Endpoints {
             this.tiles.push(node.create_subscription(&t, None)?);
             let t = dds::topic::<UavActionMsg>(node, &names::action(i), &step)?;
             this.actions.push(node.create_subscription(&t, None)?);
+            let t = dds::topic::<PoseStamped>(node, &names::pose(i), &qos::viz())?;
+            this.poses.push(node.create_publisher(&t, None)?);
+            if recording {
+                let t = dds::topic::<OccupancyGrid>(node, &names::map(i), &qos::viz())?;
+                this.maps.push(node.create_subscription(&t, None)?);
+            }
         }
         Ok(this)
     }
@@ -237,18 +269,18 @@ impl Endpoints {
 
     /// Every incoming message, as one stream. A message on one UAV's topic that names another
     /// UAV, and a sample that cannot be decoded, are rejected here.
-    fn events(&self) -> SelectAll<LocalBoxStream<'_, Incoming>> {
-        let mut all: Vec<LocalBoxStream<'_, Incoming>> = Vec::new();
+    fn events(&self) -> SelectAll<LocalBoxStream<'_, Event>> {
+        let mut all: Vec<LocalBoxStream<'_, Event>> = Vec::new();
         for (i, sub) in self.tiles.iter().enumerate() {
             let topic = names::map_tiles(i as u16);
             all.push(
                 sub.async_stream()
                     .map(move |r| match r {
-                        Ok((m, _)) if usize::from(m.from_uav) == i => Incoming::Tiles(m),
+                        Ok((m, _)) if usize::from(m.from_uav) == i => Incoming::Tiles(m).into(),
                         Ok((m, _)) => {
-                            Incoming::Rejected(format!("from_uav {} on {topic}", m.from_uav))
+                            Incoming::Rejected(format!("from_uav {} on {topic}", m.from_uav)).into()
                         }
-                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")),
+                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")).into(),
                     })
                     .boxed_local(),
             );
@@ -258,9 +290,11 @@ impl Endpoints {
             all.push(
                 sub.async_stream()
                     .map(move |r| match r {
-                        Ok((m, _)) if usize::from(m.uav) == i => Incoming::Action(m),
-                        Ok((m, _)) => Incoming::Rejected(format!("uav {} on {topic}", m.uav)),
-                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")),
+                        Ok((m, _)) if usize::from(m.uav) == i => Incoming::Action(m).into(),
+                        Ok((m, _)) => {
+                            Incoming::Rejected(format!("uav {} on {topic}", m.uav)).into()
+                        }
+                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")).into(),
                     })
                     .boxed_local(),
             );
@@ -269,19 +303,54 @@ impl Endpoints {
             self.targets
                 .async_stream()
                 .map(|r| match r {
-                    Ok((m, _)) => Incoming::Targets(m),
-                    Err(e) => Incoming::Rejected(format!("{}: {e:?}", names::TARGET_STATES)),
+                    Ok((m, _)) => Incoming::Targets(m).into(),
+                    Err(e) => Incoming::Rejected(format!("{}: {e:?}", names::TARGET_STATES)).into(),
                 })
                 .boxed_local(),
         );
+        for (i, sub) in self.maps.iter().enumerate() {
+            all.push(
+                sub.async_stream()
+                    .filter_map(
+                        move |r| async move { r.ok().map(|(m, _)| Event::Map(i as u16, m)) },
+                    )
+                    .boxed_local(),
+            );
+        }
         stream::select_all(all)
     }
 }
 
-/// [`WorldLink`] over the world's DDS endpoints.
+/// What arrives at the world: the protocol's messages, and UAV maps (only recorded).
+enum Event {
+    Protocol(Incoming),
+    Map(u16, OccupancyGrid),
+}
+
+impl From<Incoming> for Event {
+    fn from(m: Incoming) -> Self {
+        Event::Protocol(m)
+    }
+}
+
+/// [`WorldLink`] over the world's DDS endpoints, with visualization and recording.
 struct DdsLink<'a> {
     endpoints: &'a Endpoints,
-    events: SelectAll<LocalBoxStream<'a, Incoming>>,
+    events: SelectAll<LocalBoxStream<'a, Event>>,
+    viz_every: u32,
+    trails: Trails,
+    recorder: Option<Recorder>,
+}
+
+impl DdsLink<'_> {
+    fn record<T: RosType + serde::Serialize>(&mut self, topic: &str, msg: &T) {
+        if let Some(r) = &mut self.recorder {
+            if let Err(e) = r.record(topic, msg, Time::now().nanos()) {
+                tracing::warn!("recording stopped: {e:#}");
+                self.recorder = None;
+            }
+        }
+    }
 }
 
 fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
@@ -292,13 +361,15 @@ fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: 
 
 impl WorldLink for DdsLink<'_> {
     fn send_sensing(&mut self, msg: SensingMsg) {
-        let i = msg.uav as usize;
-        publish(&self.endpoints.sensing[i], msg, "sensing");
+        let i = msg.uav;
+        self.record(&names::sensing(i), &msg);
+        publish(&self.endpoints.sensing[i as usize], msg, "sensing");
     }
 
     fn send_inbox(&mut self, msg: InboxMsg) {
-        let i = msg.uav as usize;
-        publish(&self.endpoints.inbox[i], msg, "inbox");
+        let i = msg.uav;
+        self.record(&names::inbox(i), &msg);
+        publish(&self.endpoints.inbox[i as usize], msg, "inbox");
     }
 
     fn send_metrics(&mut self, msg: MissionMetricsMsg) {
@@ -306,14 +377,47 @@ impl WorldLink for DdsLink<'_> {
             &["step", "eta", "sigma", "beta"],
             vec![f64::from(msg.step), msg.eta, msg.sigma, msg.beta],
         );
+        self.record(names::SCORE, &score);
+        self.record(names::METRICS, &msg);
         publish(&self.endpoints.score, score, "score");
         publish(&self.endpoints.metrics, msg, "metrics");
     }
 
+    fn observe(&mut self, world: &WorldRuntime) {
+        let truth = world.world();
+        self.trails.push(truth.uav_cells());
+        if self.viz_every == 0 || !truth.step().is_multiple_of(self.viz_every) {
+            return;
+        }
+        let stamp = Time::now();
+        let markers = viz::markers(truth, &self.trails, stamp);
+        self.record(names::MARKERS, &markers);
+        publish(&self.endpoints.markers, markers, "markers");
+        for (i, &c) in truth.uav_cells().iter().enumerate() {
+            let pose = viz::pose(c, stamp);
+            self.record(&names::pose(i as u16), &pose);
+            publish(&self.endpoints.poses[i], pose, "pose");
+        }
+    }
+
     async fn recv(&mut self, until: Instant) -> Option<Incoming> {
-        tokio::time::timeout_at(until.into(), self.events.next())
-            .await
-            .ok()
-            .flatten()
+        loop {
+            let event = tokio::time::timeout_at(until.into(), self.events.next())
+                .await
+                .ok()
+                .flatten()?;
+            match event {
+                Event::Map(i, m) => self.record(&names::map(i), &m),
+                Event::Protocol(m) => {
+                    match &m {
+                        Incoming::Tiles(t) => self.record(&names::map_tiles(t.from_uav), t),
+                        Incoming::Action(a) => self.record(&names::action(a.uav), a),
+                        Incoming::Targets(s) => self.record(names::TARGET_STATES, s),
+                        Incoming::Rejected(_) => {}
+                    }
+                    return Some(m);
+                }
+            }
+        }
     }
 }

@@ -30,6 +30,8 @@ pub trait WorldLink {
     fn send_inbox(&mut self, msg: InboxMsg);
     /// Publishes the running figures.
     fn send_metrics(&mut self, msg: MissionMetricsMsg);
+    /// Sees the world after each step (visualization, recording); nothing by default.
+    fn observe(&mut self, _world: &WorldRuntime) {}
     /// The next incoming message, or `None` once `until` has passed (or nothing can arrive
     /// any more).
     fn recv(&mut self, until: Instant) -> impl Future<Output = Option<Incoming>>;
@@ -73,6 +75,7 @@ pub async fn drive(
     pace: Pace,
 ) -> Result<Vec<u64>, MissionError> {
     link.send_metrics(world.metrics_msg());
+    link.observe(world);
     let mut step_us = Vec::with_capacity(world.config().steps as usize);
     loop {
         let start = Instant::now();
@@ -112,10 +115,11 @@ pub async fn drive(
         }
         step_us.push(start.elapsed().as_micros() as u64);
         let figures = world.metrics_msg();
-        if figures.step % 50 == 0 {
+        if figures.step.is_multiple_of(50) {
             tracing::info!(step = figures.step, eta = figures.eta, "progress");
         }
         link.send_metrics(figures);
+        link.observe(world);
         if let Pace::RealTime { period } = pace {
             let end = start + period;
             while let Some(msg) = link.recv(end).await {

@@ -173,6 +173,11 @@ impl WorldRuntime {
         &self.config
     }
 
+    /// The world's truth (read-only).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
     /// The mission id.
     pub fn mission_id(&self) -> u64 {
         self.ctx.mission_id
