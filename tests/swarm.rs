@@ -484,4 +484,12 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
         decoded["nav_msgs/msg/OccupancyGrid"]["fields"]["data"],
         "<2500 items>"
     );
+
+    // The recording replays into the very frames of the in-process run of the same seed.
+    let (cfg, recorded) = argus_plots::episode::frames_from_recording(&mcap, 2).unwrap();
+    let pamts = PolicyArg::Baseline(argus_policies::PolicySpec::Pamts);
+    let policy = pamts.load(Exec::Sample).unwrap();
+    let reference = argus_plots::episode::frames_in_process(&cfg, &policy, 2).unwrap();
+    assert_eq!(recorded.len(), 41);
+    assert_eq!(recorded, reference, "frames from the recording");
 }

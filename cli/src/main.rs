@@ -10,7 +10,6 @@
 
 mod eval;
 mod export;
-mod plot;
 mod render;
 mod sweep;
 mod train;

@@ -1,11 +1,11 @@
 //! `argus sweep`: the paper's Figs. 7-10 (spec §9) as a CSV and one plot per metric.
 
-use crate::plot::{self, Point, Series};
 use anyhow::{anyhow, bail, Context, Result};
 use argus_args::ScenarioArgs;
 use argus_args::{Exec, PolicyArg};
 use argus_core::sweep::{figure, Figure};
 use argus_core::{evaluate, MetricsSummary};
+use argus_plots::{self as plot, Point, Series};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;

@@ -1,9 +1,9 @@
 //! `argus train`: PPO on the paper's configuration, with logs, curve, checkpoints and resume.
 
-use crate::plot::{self, Point, Series};
 use anyhow::{bail, Context, Result};
 use argus_args::ScenarioArgs;
 use argus_core::{evaluate, ActionSelection, MetricsSummary};
+use argus_plots::{self as plot, Point, Series};
 use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer, UpdateStats};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};

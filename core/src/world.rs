@@ -205,6 +205,17 @@ impl World {
         self.stamps.step_sum() as f64 / (f64::from(self.step) * self.grid.cells() as f64)
     }
 
+    /// The metrics of eqs. 2-5 over steps `1..=t` so far, normalised by `t` (all 0 at t = 0);
+    /// at the last step they are [`World::metrics`].
+    pub fn running_metrics(&self) -> EpisodeMetrics {
+        EpisodeMetrics::from_counts(
+            &self.observed_steps,
+            self.step.max(1),
+            self.stamps.step_sum(),
+            self.grid.cells(),
+        )
+    }
+
     /// The metrics of eqs. 2-5 over steps `1..=t` so far, normalised by the mission length T.
     pub fn metrics(&self) -> EpisodeMetrics {
         EpisodeMetrics::from_counts(

@@ -9,6 +9,9 @@ use argus_core::maps::{check_delta, DeltaError, MapDelta, Sighting, TileLayout};
 use argus_core::{MissionConfig, Sensing};
 use serde::{Deserialize, Serialize};
 
+pub mod std_types;
+pub use std_types::RosType;
+
 /// `argus_msgs/msg/Sighting`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SightingMsg {

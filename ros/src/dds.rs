@@ -1,12 +1,12 @@
 //! DDS plumbing shared by the nodes: the participant (domain from `ROS_DOMAIN_ID`, the
 //! interfaces chosen explicitly), the node, the topics and their QoS, logging and signals.
 
-use crate::std_types::RosType;
 use anyhow::{bail, Context as _, Result};
+use argus_msgs::std_types::RosType;
 use clap::Args;
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
 use ros2_client::qos::{Durability, History};
-use ros2_client::{Context, Name, Node, NodeName, NodeOptions, QosProfile};
+use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
 use std::net::{IpAddr, Ipv4Addr};
 
 /// The highest domain id ROS 2 accepts on Linux.
@@ -130,7 +130,8 @@ pub mod qos {
 /// The topic `name` (absolute, e.g. `/uav_0/sensing`) of wire type `T`.
 pub fn topic<T: RosType>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic> {
     let parsed = Name::parse(name).with_context(|| format!("bad topic name {name}"))?;
-    node.create_topic(&parsed, T::type_name(), qos)
+    let (package, name) = T::package_and_name();
+    node.create_topic(&parsed, MessageTypeName::new(package, name), qos)
         .with_context(|| format!("cannot create topic {name}"))
 }
 

@@ -14,8 +14,6 @@
 
 pub mod dds;
 pub mod mission;
-pub mod record;
-pub mod std_types;
 pub mod target_sim;
 pub mod uav;
 pub mod viz;

@@ -3,11 +3,11 @@
 
 use crate::dds::{self, names, qos, NetworkArgs};
 use crate::mission;
-use crate::std_types::{OccupancyGrid, Time};
 use crate::viz;
 use anyhow::{anyhow, bail, Context as _, Result};
 use argus_args::{Exec, PolicyArg};
 use argus_core::PolicyFactory;
+use argus_msgs::std_types::{OccupancyGrid, Time};
 use argus_msgs::{InboxMsg, MapTilesMsg, SensingMsg, UavActionMsg};
 use argus_runtime::{Counters, UavRuntime};
 use clap::Parser;

@@ -2,11 +2,11 @@
 //! per cell, cell (x, y) centred at (x + 0.5, y + 0.5)): markers of the UAVs, their FOVs,
 //! trails and links in range, and the targets; poses; a UAV's merged cell-recency map.
 
-use crate::std_types::{
+use argus_core::{Cell, FovShape, Knowledge, World};
+use argus_msgs::std_types::{
     ColorRGBA, Header, MapMetaData, Marker, MarkerArray, OccupancyGrid, Point, Pose, PoseStamped,
     Time, Vector3,
 };
-use argus_core::{Cell, FovShape, Knowledge, World};
 use std::collections::VecDeque;
 
 /// The fixed frame of every visualization message.

@@ -3,15 +3,17 @@
 //! metrics every step and writes the report.
 
 use crate::dds::{self, names, qos, NetworkArgs};
-use crate::record::Recorder;
-use crate::std_types::{Float64MultiArray, MarkerArray, OccupancyGrid, PoseStamped, RosType, Time};
 use crate::viz::{self, Trails};
 use anyhow::{bail, Context as _, Result};
 use argus_args::ScenarioArgs;
+use argus_msgs::std_types::{
+    Float64MultiArray, MarkerArray, OccupancyGrid, PoseStamped, RosType, Time,
+};
 use argus_msgs::{
     InboxMsg, MapTilesMsg, MissionMetricsMsg, MissionSpecMsg, SensingMsg, TargetStatesMsg,
     UavActionMsg,
 };
+use argus_record::Recorder;
 use argus_runtime::{drive, Incoming, MissionReport, Pace, WorldLink, WorldRuntime};
 use clap::Parser;
 use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};

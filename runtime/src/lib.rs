@@ -370,9 +370,10 @@ impl WorldRuntime {
         true
     }
 
-    /// The running figures after the current step, for the metrics topic.
+    /// The running figures after the current step (normalised by the steps so far), for the
+    /// metrics topic.
     pub fn metrics_msg(&self) -> MissionMetricsMsg {
-        let m = self.world.metrics();
+        let m = self.world.running_metrics();
         MissionMetricsMsg {
             mission_id: self.ctx.mission_id,
             step: self.world.step(),

@@ -1,6 +1,7 @@
-//! Serde mirrors of the standard ROS 2 messages the nodes publish (ROS 2 Jazzy/Kilted field
-//! order), so that a mission can be watched with the stock tools (RViz, Foxglove, `ros2 topic
-//! echo`) without the Argus interface package, and each type's `ros2msg` schema for MCAP.
+//! Every message type's name and `ros2msg` schema ([`RosType`]), and serde mirrors of the
+//! standard ROS 2 messages the nodes publish (ROS 2 Jazzy/Kilted field order), so that a
+//! mission can be watched with the stock tools (RViz, Foxglove, `ros2 topic echo`) without the
+//! Argus interface package.
 
 use serde::{Deserialize, Serialize};
 
@@ -26,11 +27,9 @@ pub trait RosType {
         s
     }
 
-    /// The type name for ros2-client.
-    fn type_name() -> ros2_client::MessageTypeName {
-        let mut parts = Self::TYPE.split("/msg/");
-        let (pkg, name) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-        ros2_client::MessageTypeName::new(pkg, name)
+    /// The package and the message name.
+    fn package_and_name() -> (&'static str, &'static str) {
+        Self::TYPE.split_once("/msg/").unwrap_or(("", Self::TYPE))
     }
 }
 
@@ -465,57 +464,59 @@ ros_type!(
 
 // The Argus interface package: its .msg files are the definitions.
 ros_type!(
-    argus_msgs::SightingMsg,
+    crate::SightingMsg,
     "argus_msgs/msg/Sighting",
-    include_str!("../../msgs/msg/Sighting.msg"),
+    include_str!("../msg/Sighting.msg"),
     []
 );
 ros_type!(
-    argus_msgs::MapTilesMsg,
+    crate::MapTilesMsg,
     "argus_msgs/msg/MapTiles",
-    include_str!("../../msgs/msg/MapTiles.msg"),
-    [argus_msgs::SightingMsg]
+    include_str!("../msg/MapTiles.msg"),
+    [crate::SightingMsg]
 );
 ros_type!(
-    argus_msgs::SensingMsg,
+    crate::SensingMsg,
     "argus_msgs/msg/Sensing",
-    include_str!("../../msgs/msg/Sensing.msg"),
-    [argus_msgs::SightingMsg]
+    include_str!("../msg/Sensing.msg"),
+    [crate::SightingMsg]
 );
 ros_type!(
-    argus_msgs::UavActionMsg,
+    crate::UavActionMsg,
     "argus_msgs/msg/UavAction",
-    include_str!("../../msgs/msg/UavAction.msg"),
+    include_str!("../msg/UavAction.msg"),
     []
 );
 ros_type!(
-    argus_msgs::TargetStatesMsg,
+    crate::TargetStatesMsg,
     "argus_msgs/msg/TargetStates",
-    include_str!("../../msgs/msg/TargetStates.msg"),
+    include_str!("../msg/TargetStates.msg"),
     []
 );
 ros_type!(
-    argus_msgs::MissionMetricsMsg,
+    crate::MissionMetricsMsg,
     "argus_msgs/msg/MissionMetrics",
-    include_str!("../../msgs/msg/MissionMetrics.msg"),
+    include_str!("../msg/MissionMetrics.msg"),
     []
 );
 ros_type!(
-    argus_msgs::InboxMsg,
+    crate::InboxMsg,
     "argus_msgs/msg/Inbox",
-    include_str!("../../msgs/msg/Inbox.msg"),
-    [argus_msgs::MapTilesMsg]
+    include_str!("../msg/Inbox.msg"),
+    [crate::MapTilesMsg]
 );
 ros_type!(
-    argus_msgs::MissionSpecMsg,
+    crate::MissionSpecMsg,
     "argus_msgs/msg/MissionSpec",
-    include_str!("../../msgs/msg/MissionSpec.msg"),
+    include_str!("../msg/MissionSpec.msg"),
     []
 );
 
+#[cfg(feature = "ros2")]
 macro_rules! messages {
     ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
 }
+#[cfg(feature = "ros2")]
 messages!(Float64MultiArray, PoseStamped, OccupancyGrid, MarkerArray);
 
 #[cfg(test)]
@@ -543,8 +544,8 @@ mod tests {
         let header = s.find("MSG: std_msgs/Header").unwrap();
         assert!(time < header, "dependencies come before their users");
         assert_eq!(
-            PoseStamped::type_name().dds_msg_type(),
-            "geometry_msgs::msg::dds_::PoseStamped_"
+            PoseStamped::package_and_name(),
+            ("geometry_msgs", "PoseStamped")
         );
     }
 }

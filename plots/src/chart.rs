@@ -24,15 +24,20 @@ const PALETTE: [RGBColor; 8] = [
 /// One point: x, and the mean and standard error of y.
 #[derive(Clone, Copy, Debug)]
 pub struct Point {
+    /// x.
     pub x: f64,
+    /// Mean of y.
     pub mean: f64,
+    /// Standard error of y.
     pub se: f64,
 }
 
 /// A named line.
 #[derive(Clone, Debug)]
 pub struct Series {
+    /// Legend.
     pub name: String,
+    /// Points.
     pub points: Vec<Point>,
 }
 
