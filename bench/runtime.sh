@@ -4,17 +4,21 @@
 # network namespace, from the release binaries. Prints steps/s, per-step latency (p50, p99,
 # max), and map bytes per UAV per step (published by each UAV; relayed to each UAV).
 #
-#   bench/runtime.sh [SIZES (default "5 20 50")] [POLICY (default random)]
+#   bench/runtime.sh [SIZES (default "5 20 50")] [POLICY (default random)] [WORLD_NODE_OPTIONS...]
+#   e.g. bench/runtime.sh 5 pamts --viz-every 0
 set -euo pipefail
 cd "$(dirname "$0")/.."
 sizes=${1:-5 20 50}
 policy=${2:-random}
+shift 2 2>/dev/null || shift $#
+world_opts=("$@")
 cargo build --release --locked -q --bins -p argus_swarm
+echo "world_node options: ${world_opts[*]:-(defaults)}"
 printf '%-6s %-28s %9s %9s %9s %9s %12s %12s\n' uavs policy steps/s p50_ms p99_ms max_ms pub_B/uav/st relay_B/uav/st
 for n in $sizes; do
   out=$(mktemp -d /tmp/argus-bench-XXXX)
   launch_scripts/mission.sh --uavs "$n" --policy "$policy" --bin-dir target/release --out "$out" \
-    -- --join-timeout-s 120 >/dev/null
+    -- --join-timeout-s 120 "${world_opts[@]}" >/dev/null
   .venv/bin/python - "$out/report.json" "$n" "$policy" <<'PY'
 import json, statistics, sys
 r = json.load(open(sys.argv[1])); n = int(sys.argv[2])

@@ -261,3 +261,35 @@ fn hostile_messages_are_counted_and_change_nothing() {
     assert_eq!(out.counters.stale, steps);
     assert_eq!(out.counters.malformed, steps);
 }
+
+#[test]
+fn hostile_target_states_are_refused_and_counted() {
+    let cfg = config();
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION)
+        .unwrap()
+        .with_external_targets();
+    let mut sim = TargetSimRuntime::new(&cfg, MISSION);
+    let states = sim.states_ahead_of(0);
+    assert_eq!(states.len(), 32);
+    let good = states[0].clone();
+    let bad = |f: &dyn Fn(&mut argus_msgs::TargetStatesMsg)| {
+        let mut m = good.clone();
+        f(&mut m);
+        m
+    };
+    for m in [
+        bad(&|m| m.mission_id += 1), // foreign
+        bad(&|m| m.step = 0),        // the current step: already past
+        bad(&|m| m.step = 65),       // beyond the look-ahead
+        bad(&|m| m.x[3] = f64::NAN), // off the grid
+        bad(&|m| m.y.truncate(9)),   // wrong size
+    ] {
+        assert!(world.on_targets(m).is_err());
+    }
+    assert!(!world.targets_ready());
+    world.on_targets(good.clone()).unwrap();
+    assert!(world.on_targets(good).is_err(), "a duplicate is refused");
+    assert!(world.targets_ready());
+    let c = world.counters();
+    assert_eq!((c.foreign, c.stale, c.malformed), (1, 3, 2));
+}
