@@ -14,7 +14,7 @@ use argus_core::{Mission, MissionConfig};
 use argus_runtime::MissionReport;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
@@ -53,26 +53,31 @@ fn read_report(dir: &Path) -> MissionReport {
     serde_json::from_str(&text).expect("the report parses")
 }
 
-/// Runs a whole mission with launch_scripts/mission.sh and returns its report.
-fn launch(name: &str, policy: &str, world_opts: &[&str]) -> MissionReport {
-    let dir = run_dir(name);
-    let out = Command::new(repo().join("launch_scripts/mission.sh"))
+/// Runs launch_scripts/mission.sh with `uavs` UAV processes of `policy`, the run folder `dir`
+/// and its own namespace, passing `world_opts` to world_node.
+fn mission_sh(name: &str, dir: &Path, uavs: usize, policy: &str, world_opts: &[&str]) -> Output {
+    Command::new(repo().join("launch_scripts/mission.sh"))
         .current_dir(repo())
-        .args(["--uavs", &UAVS.to_string(), "--policy", policy])
+        .args(["--uavs", &uavs.to_string(), "--policy", policy])
         .arg("--bin-dir")
         .arg(bin_dir())
         .arg("--out")
-        .arg(&dir)
-        .args([
-            "--netns",
-            &netns_name(name),
-            "--",
-            "--seed",
-            &SEED.to_string(),
-        ])
+        .arg(dir)
+        .args(["--netns", &netns_name(name), "--"])
         .args(world_opts)
         .output()
-        .expect("launch_scripts/mission.sh runs");
+        .expect("launch_scripts/mission.sh runs")
+}
+
+/// Runs a whole mission with launch_scripts/mission.sh and returns its report.
+fn launch(name: &str, policy: &str, world_opts: &[&str]) -> MissionReport {
+    let dir = run_dir(name);
+    let seed = SEED.to_string();
+    let opts: Vec<&str> = ["--seed", seed.as_str()]
+        .into_iter()
+        .chain(world_opts.iter().copied())
+        .collect();
+    let out = mission_sh(name, &dir, UAVS, policy, &opts);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -363,22 +368,8 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
 #[test]
 fn a_mission_whose_nodes_fail_exits_non_zero_naming_them() {
     let dir = run_dir("fail");
-    let out = Command::new(repo().join("launch_scripts/mission.sh"))
-        .current_dir(repo())
-        .args(["--uavs", "2", "--policy", "onnx:/nonexistent/policy.onnx"])
-        .arg("--bin-dir")
-        .arg(bin_dir())
-        .arg("--out")
-        .arg(&dir)
-        .args([
-            "--netns",
-            &netns_name("fail"),
-            "--",
-            "--join-timeout-s",
-            "3",
-        ])
-        .output()
-        .unwrap();
+    let policy = "onnx:/nonexistent/policy.onnx";
+    let out = mission_sh("fail", &dir, 2, policy, &["--join-timeout-s", "3"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the mission cannot run: {stderr}");
     assert!(
@@ -395,24 +386,8 @@ fn a_mission_whose_nodes_fail_exits_non_zero_naming_them() {
 fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
     let dir = run_dir("record");
     let mcap = dir.join("mission.mcap");
-    let out = Command::new(repo().join("launch_scripts/mission.sh"))
-        .current_dir(repo())
-        .args(["--uavs", &UAVS.to_string(), "--policy", "pamts"])
-        .arg("--bin-dir")
-        .arg(bin_dir())
-        .arg("--out")
-        .arg(&dir)
-        .args([
-            "--netns",
-            &netns_name("record"),
-            "--",
-            "--set",
-            "steps=40",
-            "--record",
-        ])
-        .arg(&mcap)
-        .output()
-        .unwrap();
+    let opts = ["--set", "steps=40", "--record", mcap.to_str().unwrap()];
+    let out = mission_sh("record", &dir, UAVS, "pamts", &opts);
     assert!(
         out.status.success(),
         "{}",

@@ -9,8 +9,8 @@ use std::sync::OnceLock;
 /// Font used when `ARGUS_FONT` is not set (Debian/Ubuntu package `fonts-dejavu-core`).
 pub const DEFAULT_FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 
-/// Line colours, distinct on white.
-const PALETTE: [RGBColor; 8] = [
+/// Line colours, distinct on white (also the UAVs' colours in episode frames).
+pub(crate) const PALETTE: [RGBColor; 8] = [
     RGBColor(214, 39, 40),
     RGBColor(31, 119, 180),
     RGBColor(44, 160, 44),

@@ -66,12 +66,12 @@ impl Frame {
 
 /// Colours of the UAVs (the focus UAV is drawn larger).
 const UAV_COLORS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
+    crate::chart::PALETTE[1],
+    crate::chart::PALETTE[0],
+    crate::chart::PALETTE[2],
+    crate::chart::PALETTE[3],
+    crate::chart::PALETTE[4],
+    crate::chart::PALETTE[5],
 ];
 
 /// Draws `frame` (with UAV trails) onto `area`, which is `C_L * px` by `C_W * px + 24`.
