@@ -11,6 +11,7 @@
 #   --uavs N          number of UAV processes (default 5; also sets the mission's `uavs`)
 #   --policy P        every UAV's policy: onnx:PATH (default onnx:models/policy.onnx) or a
 #                     baseline (random, random-waypoint, a-cmommt, p-cmommt, pamts)
+#   --exec MODE       how an ONNX policy picks its move: sample (default, as the spec) or greedy
 #   --out DIR         run folder (default runs/mission-<time>): report.json, <node>.log
 #   --bin-dir DIR     where the node binaries are (default target/release)
 #   --netns NAME      namespace name (default argus-<pid>); it is deleted at the end
@@ -26,6 +27,7 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 uavs=5
 policy=onnx:models/policy.onnx
+exec_mode=sample
 out=
 bin_dir=target/release
 netns=argus-$$
@@ -36,6 +38,7 @@ while [[ $# -gt 0 ]]; do
   case "$1" in
     --uavs) uavs=$2; shift 2 ;;
     --policy) policy=$2; shift 2 ;;
+    --exec) exec_mode=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --bin-dir) bin_dir=$2; shift 2 ;;
     --netns) netns=$2; shift 2 ;;
@@ -84,10 +87,10 @@ start world_node "$bin_dir/world_node" --set "uavs=$uavs" --report "$out/report.
 world_pid=${pids[0]}
 start target_sim_node "$bin_dir/target_sim_node" "${interfaces[@]}"
 for ((i = 0; i < uavs; i++)); do
-  start "uav_$i" "$bin_dir/uav_node" --id "$i" --policy "$policy" "${interfaces[@]}"
+  start "uav_$i" "$bin_dir/uav_node" --id "$i" --policy "$policy" --exec "$exec_mode" "${interfaces[@]}"
 done
 where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
-echo "mission.sh: $uavs UAVs, policy $policy, in $where, logs in $out" >&2
+echo "mission.sh: $uavs UAVs, policy $policy ($exec_mode), in $where, logs in $out" >&2
 
 status=0
 wait "$world_pid" || status=$?

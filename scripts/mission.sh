@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The main job: a 5-UAV distributed mission at the paper's defaults with the shipped policy.
+# The main job: a 5-UAV distributed mission at the paper's defaults with the shipped policy,
+# executed greedily (its decision rule chosen on validation seeds; `--exec sample` overrides).
 # world_node, target_sim_node and 5 uav_node processes talk DDS inside a private network
 # namespace (needs root for `ip netns`); prints the metrics and where the logs and report are.
 # Usage: scripts/mission.sh [launch_scripts/mission.sh options] [-- world_node options]
@@ -7,4 +8,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 cargo build --release --locked -q --bins -p argus_swarm
-exec launch_scripts/mission.sh --bin-dir target/release "$@"
+exec launch_scripts/mission.sh --bin-dir target/release --exec greedy "$@"

@@ -18,7 +18,7 @@ use clap::{Parser, Subcommand};
 
 /// Multi-UAV search and tracking (CMUOMMT): evaluation and sweeps.
 #[derive(Parser, Debug)]
-#[command(name = "argus", version, about)]
+#[command(name = "argus", version, about, args_override_self = true)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

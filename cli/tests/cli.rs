@@ -365,3 +365,25 @@ fn render_writes_an_animated_gif_and_png_frames() {
     assert!(stderr(&bad).contains("--uav = 9: must be below the mission's number of UAVs (5)"));
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn a_later_flag_overrides_an_earlier_one() {
+    // scripts/evaluate.sh passes `--exec greedy` before the user's flags.
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/policy.onnx");
+    let policy = format!("onnx:{model}");
+    let o = argus(&[
+        "eval",
+        "--policy",
+        &policy,
+        "--episodes",
+        "1",
+        "--exec",
+        "greedy",
+        "--exec",
+        "sample",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["exec"], "sample");
+}
