@@ -329,11 +329,13 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
     );
     let mut swarm = Swarm::new("rclpy");
     let uavs = UAVS.to_string();
-    // Real-time at 50 Hz, so that the mission outlasts the probe's discovery.
+    // Real-time at 50 Hz for 500 steps (10 s), so that the mission outlasts the probe's
+    // discovery even on a slow machine; the probe returns as soon as it has seen everything.
+    let uavs_set = format!("uavs={uavs}");
     swarm.spawn(
         "world_node",
         &bin("world_node"),
-        &["--set", &format!("uavs={uavs}"), "--rate-hz", "50"],
+        &["--set", &uavs_set, "--set", "steps=500", "--rate-hz", "50"],
     );
     swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
     for i in 0..UAVS {
