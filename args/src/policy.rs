@@ -19,7 +19,7 @@ pub const ONNX_PREFIX: &str = "onnx:";
 pub enum PolicyArg {
     /// A baseline by name.
     Baseline(PolicySpec),
-    /// `onnx:PATH`: a policy model (`obs` [B,4,21,21] -> `probs` [B,9]).
+    /// `onnx:PATH`: a policy model (`obs` `[B,4,21,21]` -> `probs` `[B,9]`).
     Onnx(PathBuf),
 }
 
