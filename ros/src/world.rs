@@ -18,6 +18,7 @@ use argus_runtime::{drive, Incoming, MissionReport, Pace, WorldLink, WorldRuntim
 use clap::Parser;
 use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};
 use ros2_client::{Node, Publisher, Subscription};
+use serde::de::DeserializeOwned;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -273,34 +274,20 @@ impl Endpoints {
     /// UAV, and a sample that cannot be decoded, are rejected here.
     fn events(&self) -> SelectAll<LocalBoxStream<'_, Event>> {
         let mut all: Vec<LocalBoxStream<'_, Event>> = Vec::new();
-        for (i, sub) in self.tiles.iter().enumerate() {
-            let topic = names::map_tiles(i as u16);
-            all.push(
-                sub.async_stream()
-                    .map(move |r| match r {
-                        Ok((m, _)) if usize::from(m.from_uav) == i => Incoming::Tiles(m).into(),
-                        Ok((m, _)) => {
-                            Incoming::Rejected(format!("from_uav {} on {topic}", m.from_uav)).into()
-                        }
-                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")).into(),
-                    })
-                    .boxed_local(),
-            );
-        }
-        for (i, sub) in self.actions.iter().enumerate() {
-            let topic = names::action(i as u16);
-            all.push(
-                sub.async_stream()
-                    .map(move |r| match r {
-                        Ok((m, _)) if usize::from(m.uav) == i => Incoming::Action(m).into(),
-                        Ok((m, _)) => {
-                            Incoming::Rejected(format!("uav {} on {topic}", m.uav)).into()
-                        }
-                        Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")).into(),
-                    })
-                    .boxed_local(),
-            );
-        }
+        all.extend(per_uav(
+            &self.tiles,
+            names::map_tiles,
+            "from_uav",
+            |m| m.from_uav,
+            Incoming::Tiles,
+        ));
+        all.extend(per_uav(
+            &self.actions,
+            names::action,
+            "uav",
+            |m| m.uav,
+            Incoming::Action,
+        ));
         all.push(
             self.targets
                 .async_stream()
@@ -333,6 +320,29 @@ impl From<Incoming> for Event {
     fn from(m: Incoming) -> Self {
         Event::Protocol(m)
     }
+}
+
+/// One stream per UAV topic of `subs` (UAV `i` on `topic(i)`): a message whose `field`
+/// (`sender`) names another UAV, and a sample that cannot be decoded, are rejected.
+fn per_uav<'a, M: DeserializeOwned + 'static>(
+    subs: &'a [Subscription<M>],
+    topic: fn(u16) -> String,
+    field: &'static str,
+    sender: fn(&M) -> u16,
+    wrap: fn(M) -> Incoming,
+) -> impl Iterator<Item = LocalBoxStream<'a, Event>> + 'a {
+    subs.iter().enumerate().map(move |(i, sub)| {
+        let topic = topic(i as u16);
+        sub.async_stream()
+            .map(move |r| match r {
+                Ok((m, _)) if usize::from(sender(&m)) == i => wrap(m).into(),
+                Ok((m, _)) => {
+                    Incoming::Rejected(format!("{field} {} on {topic}", sender(&m))).into()
+                }
+                Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")).into(),
+            })
+            .boxed_local()
+    })
 }
 
 /// [`WorldLink`] over the world's DDS endpoints, with visualization and recording.
