@@ -52,14 +52,15 @@ impl Frame {
             .flat_map(|x| (0..cfg.grid_width as i32).map(move |y| (x, y)))
             .map(|(x, y)| cells.last_seen(Cell::new(x, y)))
             .collect();
+        let figures = world.running_metrics();
         Self {
             step: world.step(),
             uavs,
             links,
             targets,
             recency,
-            eta: world.running_metrics().eta,
-            beta: world.running_metrics().beta,
+            eta: figures.eta,
+            beta: figures.beta,
         }
     }
 }

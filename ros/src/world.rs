@@ -355,9 +355,14 @@ struct DdsLink<'a> {
 }
 
 impl DdsLink<'_> {
-    fn record<T: RosType + serde::Serialize>(&mut self, topic: &str, msg: &T) {
+    /// Records `msg` when recording; the topic name is only built then.
+    fn record<T: RosType + serde::Serialize, S: AsRef<str>>(
+        &mut self,
+        topic: impl FnOnce() -> S,
+        msg: &T,
+    ) {
         if let Some(r) = &mut self.recorder {
-            if let Err(e) = r.record(topic, msg, Time::now().nanos()) {
+            if let Err(e) = r.record(topic().as_ref(), msg, Time::now().nanos()) {
                 tracing::warn!("recording stopped: {e:#}");
                 self.recorder = None;
             }
@@ -374,13 +379,13 @@ fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: 
 impl WorldLink for DdsLink<'_> {
     fn send_sensing(&mut self, msg: SensingMsg) {
         let i = msg.uav;
-        self.record(&names::sensing(i), &msg);
+        self.record(|| names::sensing(i), &msg);
         publish(&self.endpoints.sensing[i as usize], msg, "sensing");
     }
 
     fn send_inbox(&mut self, msg: InboxMsg) {
         let i = msg.uav;
-        self.record(&names::inbox(i), &msg);
+        self.record(|| names::inbox(i), &msg);
         publish(&self.endpoints.inbox[i as usize], msg, "inbox");
     }
 
@@ -389,25 +394,28 @@ impl WorldLink for DdsLink<'_> {
             &["step", "eta", "sigma", "beta"],
             vec![f64::from(msg.step), msg.eta, msg.sigma, msg.beta],
         );
-        self.record(names::SCORE, &score);
-        self.record(names::METRICS, &msg);
+        self.record(|| names::SCORE, &score);
+        self.record(|| names::METRICS, &msg);
         publish(&self.endpoints.score, score, "score");
         publish(&self.endpoints.metrics, msg, "metrics");
     }
 
     fn observe(&mut self, world: &WorldRuntime) {
+        if self.viz_every == 0 {
+            return;
+        }
         let truth = world.world();
         self.trails.push(truth.uav_cells());
-        if self.viz_every == 0 || !truth.step().is_multiple_of(self.viz_every) {
+        if !truth.step().is_multiple_of(self.viz_every) {
             return;
         }
         let stamp = Time::now();
         let markers = viz::markers(truth, &self.trails, stamp);
-        self.record(names::MARKERS, &markers);
+        self.record(|| names::MARKERS, &markers);
         publish(&self.endpoints.markers, markers, "markers");
         for (i, &c) in truth.uav_cells().iter().enumerate() {
             let pose = viz::pose(c, stamp);
-            self.record(&names::pose(i as u16), &pose);
+            self.record(|| names::pose(i as u16), &pose);
             publish(&self.endpoints.poses[i], pose, "pose");
         }
     }
@@ -419,12 +427,12 @@ impl WorldLink for DdsLink<'_> {
                 .ok()
                 .flatten()?;
             match event {
-                Event::Map(i, m) => self.record(&names::map(i), &m),
+                Event::Map(i, m) => self.record(|| names::map(i), &m),
                 Event::Protocol(m) => {
                     match &m {
-                        Incoming::Tiles(t) => self.record(&names::map_tiles(t.from_uav), t),
-                        Incoming::Action(a) => self.record(&names::action(a.uav), a),
-                        Incoming::Targets(s) => self.record(names::TARGET_STATES, s),
+                        Incoming::Tiles(t) => self.record(|| names::map_tiles(t.from_uav), t),
+                        Incoming::Action(a) => self.record(|| names::action(a.uav), a),
+                        Incoming::Targets(s) => self.record(|| names::TARGET_STATES, s),
                         Incoming::Rejected(_) => {}
                     }
                     return Some(m);

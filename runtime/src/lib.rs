@@ -212,11 +212,9 @@ impl WorldRuntime {
             self.relay.accept(&d, step)?;
             self.tiles_in[d.from as usize] = true;
             self.absent[d.from as usize] = false;
+            self.published_bytes += bytes as u64;
             Ok(())
         });
-        if let Ok(()) = &result {
-            self.published_bytes += bytes as u64;
-        }
         if let Err(e) = &result {
             self.counters.refused(e);
         }
