@@ -6,7 +6,10 @@ use argus_msgs::std_types::RosType;
 use clap::Args;
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
 use ros2_client::qos::{Durability, History};
-use ros2_client::{Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
+};
 use std::net::{IpAddr, Ipv4Addr};
 
 /// The highest domain id ROS 2 accepts on Linux.
@@ -133,6 +136,28 @@ pub fn topic<T: RosType>(node: &Node, name: &str, qos: &QosProfile) -> Result<To
     let (package, name) = T::package_and_name();
     node.create_topic(&parsed, MessageTypeName::new(package, name), qos)
         .with_context(|| format!("cannot create topic {name}"))
+}
+
+/// A publisher of `T` on topic `name`.
+pub fn publisher<T: RosType + serde::Serialize>(
+    node: &mut Node,
+    name: &str,
+    qos: &QosProfile,
+) -> Result<Publisher<T>> {
+    let t = topic::<T>(node, name, qos)?;
+    node.create_publisher(&t, None)
+        .with_context(|| format!("cannot publish on {name}"))
+}
+
+/// A subscription to `T` on topic `name`.
+pub fn subscription<T: RosType + 'static>(
+    node: &mut Node,
+    name: &str,
+    qos: &QosProfile,
+) -> Result<Subscription<T>> {
+    let t = topic::<T>(node, name, qos)?;
+    node.create_subscription(&t, None)
+        .with_context(|| format!("cannot subscribe to {name}"))
 }
 
 /// Topic names, per REP-144: one namespace per UAV.

@@ -46,8 +46,7 @@ pub struct Joined {
 /// Waits for the world's mission spec (transient-local, so it arrives even if the world
 /// published it before this node started). Invalid specs are refused, logged, and waited past.
 pub async fn join(node: &mut Node, timeout: Duration) -> Result<Joined> {
-    let topic = dds::topic::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
-    let sub: Subscription<MissionSpecMsg> = node.create_subscription(&topic, None)?;
+    let sub = dds::subscription::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
     let mut specs = std::pin::pin!(sub.async_stream());
     let wait = async {
         while let Some(r) = specs.next().await {
@@ -80,6 +79,5 @@ pub async fn join(node: &mut Node, timeout: Duration) -> Result<Joined> {
 
 /// The metrics subscription (the world's clock, for nodes that follow it).
 pub fn metrics(node: &mut Node) -> Result<Subscription<MissionMetricsMsg>> {
-    let topic = dds::topic::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?;
-    Ok(node.create_subscription(&topic, None)?)
+    dds::subscription::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())
 }

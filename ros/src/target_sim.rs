@@ -33,11 +33,7 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
         } = mission::join(&mut node, args.join.join_timeout()).await?;
         tracing::info!(mission_id, targets = config.targets, "joined the mission");
         let mut sim = TargetSimRuntime::new(&config, mission_id);
-        let states: Publisher<TargetStatesMsg> = {
-            let q = qos::target_states();
-            let t = dds::topic::<TargetStatesMsg>(&node, names::TARGET_STATES, &q)?;
-            node.create_publisher(&t, None)?
-        };
+        let states: Publisher<TargetStatesMsg> = dds::publisher::<TargetStatesMsg>(&mut node, names::TARGET_STATES, &qos::target_states())?;
         let metrics = mission::metrics(&mut node)?;
         let publish_ahead = |sim: &mut TargetSimRuntime, step: u32| -> Result<()> {
             for s in sim.states_ahead_of(step) {

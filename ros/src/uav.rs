@@ -68,26 +68,11 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         let steps = config.steps;
         let mut uav = UavRuntime::new(config.clone(), mission_id, id, policy.build(&config, id));
         let step_qos = qos::per_step();
-        let sensing: Subscription<SensingMsg> = {
-            let t = dds::topic::<SensingMsg>(&node, &names::sensing(id), &step_qos)?;
-            node.create_subscription(&t, None)?
-        };
-        let inbox: Subscription<InboxMsg> = {
-            let t = dds::topic::<InboxMsg>(&node, &names::inbox(id), &step_qos)?;
-            node.create_subscription(&t, None)?
-        };
-        let tiles: Publisher<MapTilesMsg> = {
-            let t = dds::topic::<MapTilesMsg>(&node, &names::map_tiles(id), &step_qos)?;
-            node.create_publisher(&t, None)?
-        };
-        let action: Publisher<UavActionMsg> = {
-            let t = dds::topic::<UavActionMsg>(&node, &names::action(id), &step_qos)?;
-            node.create_publisher(&t, None)?
-        };
-        let map: Publisher<OccupancyGrid> = {
-            let t = dds::topic::<OccupancyGrid>(&node, &names::map(id), &qos::viz())?;
-            node.create_publisher(&t, None)?
-        };
+        let sensing: Subscription<SensingMsg> = dds::subscription::<SensingMsg>(&mut node, &names::sensing(id), &step_qos)?;
+        let inbox: Subscription<InboxMsg> = dds::subscription::<InboxMsg>(&mut node, &names::inbox(id), &step_qos)?;
+        let tiles: Publisher<MapTilesMsg> = dds::publisher::<MapTilesMsg>(&mut node, &names::map_tiles(id), &step_qos)?;
+        let action: Publisher<UavActionMsg> = dds::publisher::<UavActionMsg>(&mut node, &names::action(id), &step_qos)?;
+        let map: Publisher<OccupancyGrid> = dds::publisher::<OccupancyGrid>(&mut node, &names::map(id), &qos::viz())?;
         let mut sensing_in = Box::pin(sensing.async_stream());
         let mut inbox_in = Box::pin(inbox.async_stream());
         let idle = args.join.idle_timeout();

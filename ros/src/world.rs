@@ -188,27 +188,15 @@ impl Endpoints {
     fn new(node: &mut Node, uavs: u16, recording: bool) -> Result<Self> {
         let step = qos::per_step();
         let mut this = Self {
-            spec: {
-                let t = dds::topic::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
-                node.create_publisher(&t, None)?
-            },
-            metrics: {
-                let t = dds::topic::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?;
-                node.create_publisher(&t, None)?
-            },
-            score: {
-                let t = dds::topic::<Float64MultiArray>(node, names::SCORE, &qos::metrics())?;
-                node.create_publisher(&t, None)?
-            },
-            targets: {
-                let q = qos::target_states();
-                let t = dds::topic::<TargetStatesMsg>(node, names::TARGET_STATES, &q)?;
-                node.create_subscription(&t, None)?
-            },
-            markers: {
-                let t = dds::topic::<MarkerArray>(node, names::MARKERS, &qos::viz())?;
-                node.create_publisher(&t, None)?
-            },
+            spec: dds::publisher::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?,
+            metrics: dds::publisher::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?,
+            score: dds::publisher::<Float64MultiArray>(node, names::SCORE, &qos::metrics())?,
+            targets: dds::subscription::<TargetStatesMsg>(
+                node,
+                names::TARGET_STATES,
+                &qos::target_states(),
+            )?,
+            markers: dds::publisher::<MarkerArray>(node, names::MARKERS, &qos::viz())?,
             sensing: Vec::new(),
             inbox: Vec::new(),
             tiles: Vec::new(),
@@ -217,19 +205,34 @@ impl Endpoints {
             maps: Vec::new(),
         };
         for i in 0..uavs {
-            let t = dds::topic::<SensingMsg>(node, &names::sensing(i), &step)?;
-            this.sensing.push(node.create_publisher(&t, None)?);
-            let t = dds::topic::<InboxMsg>(node, &names::inbox(i), &step)?;
-            this.inbox.push(node.create_publisher(&t, None)?);
-            let t = dds::topic::<MapTilesMsg>(node, &names::map_tiles(i), &step)?;
-            this.tiles.push(node.create_subscription(&t, None)?);
-            let t = dds::topic::<UavActionMsg>(node, &names::action(i), &step)?;
-            this.actions.push(node.create_subscription(&t, None)?);
-            let t = dds::topic::<PoseStamped>(node, &names::pose(i), &qos::viz())?;
-            this.poses.push(node.create_publisher(&t, None)?);
+            this.sensing.push(dds::publisher::<SensingMsg>(
+                node,
+                &names::sensing(i),
+                &step,
+            )?);
+            this.inbox
+                .push(dds::publisher::<InboxMsg>(node, &names::inbox(i), &step)?);
+            this.tiles.push(dds::subscription::<MapTilesMsg>(
+                node,
+                &names::map_tiles(i),
+                &step,
+            )?);
+            this.actions.push(dds::subscription::<UavActionMsg>(
+                node,
+                &names::action(i),
+                &step,
+            )?);
+            this.poses.push(dds::publisher::<PoseStamped>(
+                node,
+                &names::pose(i),
+                &qos::viz(),
+            )?);
             if recording {
-                let t = dds::topic::<OccupancyGrid>(node, &names::map(i), &qos::viz())?;
-                this.maps.push(node.create_subscription(&t, None)?);
+                this.maps.push(dds::subscription::<OccupancyGrid>(
+                    node,
+                    &names::map(i),
+                    &qos::viz(),
+                )?);
             }
         }
         Ok(this)
