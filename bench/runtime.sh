@@ -12,7 +12,7 @@ sizes=${1:-5 20 50}
 policy=${2:-random}
 shift 2 2>/dev/null || shift $#
 world_opts=("$@")
-cargo build --release --locked -q --bins -p argus_swarm
+cargo build --release --locked -q -p world_node -p target_sim_node -p uav_node
 echo "world_node options: ${world_opts[*]:-(defaults)}"
 printf '%-6s %-28s %9s %9s %9s %9s %12s %12s\n' uavs policy steps/s p50_ms p99_ms max_ms pub_B/uav/st relay_B/uav/st
 for n in $sizes; do

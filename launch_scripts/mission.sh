@@ -53,7 +53,7 @@ if [[ $host == 1 && ${#interfaces[@]} -eq 0 ]]; then
   echo "mission.sh: --host-network needs the interfaces named with --interface IP" >&2; exit 2
 fi
 for b in world_node target_sim_node uav_node; do
-  [[ -x "$bin_dir/$b" ]] || { echo "mission.sh: $bin_dir/$b not found (cargo build --release --bins -p argus_swarm)" >&2; exit 2; }
+  [[ -x "$bin_dir/$b" ]] || { echo "mission.sh: $bin_dir/$b not found (cargo build --release -p world_node -p target_sim_node -p uav_node)" >&2; exit 2; }
 done
 out=${out:-runs/mission-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"

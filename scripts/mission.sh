@@ -7,5 +7,5 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
-cargo build --release --locked -q --bins -p argus_swarm
+cargo build --release --locked -q -p world_node -p target_sim_node -p uav_node
 exec launch_scripts/mission.sh --bin-dir target/release --exec greedy "$@"

@@ -25,13 +25,28 @@ fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn bin(name: &str) -> PathBuf {
-    let world = PathBuf::from(env!("CARGO_BIN_EXE_world_node"));
-    world.with_file_name(name)
+/// Where cargo put the node binaries of this build: the profile folder above this test's
+/// `deps/`. `cargo test --workspace` builds them (they are other packages of the workspace).
+fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test binary's path");
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("the test binary lies in <profile>/deps")
+        .to_path_buf();
+    for node in ["world_node", "target_sim_node", "uav_node"] {
+        assert!(
+            dir.join(node).is_file(),
+            "{node} is not built in {}: run the system tests with `cargo test --workspace`, \
+             or `cargo build -p world_node -p target_sim_node -p uav_node` first",
+            dir.display()
+        );
+    }
+    dir
 }
 
-fn bin_dir() -> PathBuf {
-    bin("world_node").parent().unwrap().to_path_buf()
+fn bin(name: &str) -> PathBuf {
+    bin_dir().join(name)
 }
 
 fn run_dir(name: &str) -> PathBuf {

@@ -1,0 +1,389 @@
+//! End-to-end tests of the `argus` binary (debug build; few, short episodes).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn argus(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args(args)
+        .output()
+        .expect("run argus")
+}
+
+/// Splits a command line at whitespace.
+fn words(s: &str) -> Vec<&str> {
+    s.split_whitespace().collect()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs `argus eval` with `sets` and expects a failure whose message names `field`.
+fn rejects(sets: &[&str], field: &str) {
+    let mut args = vec!["eval", "--policy", "random", "--episodes", "1"];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = argus(&args);
+    assert!(!o.status.success(), "{sets:?} accepted");
+    let err = stderr(&o);
+    assert!(
+        err.contains(field),
+        "{sets:?}: stderr does not name `{field}`: {err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn eval_json_reports_metrics() {
+    let o = argus(&words(
+        "eval --policy random --episodes 4 --seed 7 --json --set grid_length=20 \
+         --set grid_width=20 --set steps=30 --set reward.local_tracking=0.5",
+    ));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+    assert_eq!(v["policy"], "random");
+    assert_eq!(v["episodes"], 4);
+    assert_eq!(v["seed"], 7);
+    assert_eq!(v["config"]["grid_length"], 20);
+    assert_eq!(v["config"]["reward"]["local_tracking"], 0.5);
+    for m in ["eta", "sigma", "beta"] {
+        let mean = v[m]["mean"].as_f64().unwrap();
+        let se = v[m]["se"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&mean), "{m} = {mean}");
+        assert!(se >= 0.0, "{m} se = {se}");
+    }
+}
+
+#[test]
+fn eval_table_and_default_scenario() {
+    let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/default.toml");
+    let o = argus(&[
+        "eval",
+        "--policy",
+        "pamts",
+        "--episodes",
+        "2",
+        "--scenario",
+        scenario,
+        "--set",
+        "steps=10",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for m in ["eta", "sigma", "beta"] {
+        assert!(out.lines().any(|l| l.starts_with(m)), "{out}");
+    }
+}
+
+#[test]
+fn bad_values_name_their_field() {
+    rejects(&["grid_length=0"], "grid_length");
+    rejects(&["crop=20"], "crop");
+    rejects(&["target_speed_max=1.0"], "target_speed_max");
+    rejects(&["foo=1"], "unknown field `foo`");
+    rejects(&["reward.bogus=1"], "unknown field `bogus`");
+    rejects(&["steps=-3"], "steps");
+    rejects(&["fov=hexagon"], "fov");
+    rejects(
+        &["grid_length=2", "grid_width=2", "sensing_range=1", "uavs=5"],
+        "uavs",
+    );
+}
+
+#[test]
+fn bad_scenario_file_is_reported() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bad_scenario");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, "uavs = 3\nsensing_rnage = 4\n").unwrap();
+    let o = argus(&[
+        "eval",
+        "--policy",
+        "random",
+        "--scenario",
+        path.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("sensing_rnage") && err.contains("bad.toml"),
+        "{err}"
+    );
+    let o = argus(&words(
+        "eval --policy random --scenario /nonexistent/x.toml",
+    ));
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent/x.toml"));
+}
+
+#[test]
+fn unknown_policy_is_rejected() {
+    let o = argus(&["eval", "--policy", "teleport", "--episodes", "1"]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("unknown policy `teleport`"), "{err}");
+    assert!(err.contains("onnx:PATH"), "{err}");
+    let o = argus(&["sweep", "--figure", "10", "--policies", "random,teleport"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown policy `teleport`"));
+    let o = argus(&["sweep", "--figure", "6"]);
+    assert!(!o.status.success());
+}
+
+#[test]
+fn sweep_writes_csv_and_plots() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sweep_fig10");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut args =
+        words("sweep --figure 10 --episodes 2 --policies random,a-cmommt --set steps=20");
+    args.extend(["--out", out.to_str().unwrap()]);
+    let o = argus(&args);
+    let err = stderr(&o);
+    assert!(
+        o.status.success(),
+        "sweep failed (plots need DejaVuSans.ttf from `fonts-dejavu-core`, or ARGUS_FONT): {err}"
+    );
+    let csv = std::fs::read_to_string(out.join("fig10.csv")).expect("fig10.csv");
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "figure,parameter,value,policy,episodes,eta,eta_se,sigma,sigma_se,beta,beta_se"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 10, "{csv}");
+    let mut seen = Vec::new();
+    for r in &rows {
+        assert_eq!(r.len(), 11);
+        assert_eq!((r[0], r[1], r[4]), ("10", "comm_range", "2"));
+        for x in &r[5..] {
+            let x: f64 = x.parse().unwrap();
+            assert!((0.0..=1.0).contains(&x), "{csv}");
+        }
+        seen.push((r[3], r[2]));
+    }
+    for p in ["random", "a-cmommt"] {
+        for v in ["0", "5", "10", "15", "20"] {
+            assert!(seen.contains(&(p, v)), "missing {p} at {v}: {csv}");
+        }
+    }
+    for m in ["eta", "sigma", "beta"] {
+        let png = std::fs::read(out.join(format!("fig10_{m}.png"))).expect("png written");
+        assert!(png.starts_with(b"\x89PNG"), "fig10_{m}.png is not a PNG");
+    }
+    let md = std::fs::read_to_string(out.join("fig10.md")).expect("fig10.md");
+    assert!(md.contains("eta | comm_range = 0 |"), "{md}");
+    // 3 tables x (header + rule + 2 policies).
+    assert_eq!(md.lines().filter(|l| l.contains('|')).count(), 12, "{md}");
+}
+
+#[test]
+fn missing_font_is_a_clear_error() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sweep_nofont");
+    let o = Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args([
+            "sweep",
+            "--figure",
+            "7",
+            "--episodes",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("ARGUS_FONT", "/nonexistent/font.ttf")
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(
+        err.contains("fonts-dejavu-core") && err.contains("ARGUS_FONT"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sweep_refuses_to_override_the_swept_parameter() {
+    let out = Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args([
+            "sweep",
+            "--figure",
+            "9",
+            "--episodes",
+            "1",
+            "--set",
+            "grid_width=30",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("grid_width") && err.contains("figure 9"),
+        "{err}"
+    );
+}
+
+/// A random-weight policy network exported to ONNX (needs `.venv` from scripts/setup.sh).
+fn random_onnx_policy(name: &str) -> PathBuf {
+    use rand::SeedableRng;
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onnx_policy");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let net = argus_nn::Net::init(9, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
+    argus_onnx::write_policy(&net, &path, &[]).unwrap();
+    path
+}
+
+#[test]
+fn eval_runs_an_onnx_policy() {
+    let path = random_onnx_policy("eval.onnx");
+    let spec = format!("onnx:{}", path.display());
+    for exec in ["sample", "greedy"] {
+        let mut args = vec!["eval", "--policy", &spec, "--exec", exec];
+        args.extend(words("--episodes 2 --json --set steps=20"));
+        let o = argus(&args);
+        assert!(
+            o.status.success(),
+            "{} (the ONNX Runtime library comes from scripts/setup.sh)",
+            stderr(&o)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+        assert_eq!(v["policy"], spec.as_str());
+        assert_eq!(v["exec"], exec);
+        assert_eq!(v["episodes"], 2);
+        for m in ["eta", "sigma", "beta"] {
+            let mean = v[m]["mean"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&mean), "{m} = {mean}");
+        }
+    }
+
+    let o = argus(&["eval", "--policy", &spec, "--set", "crop=11"]);
+    assert!(!o.status.success());
+    let err = stderr(&o);
+    assert!(err.contains("crop") && err.contains("21"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+
+    let o = argus(&["eval", "--policy", "onnx:/nonexistent/p.onnx"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("/nonexistent/p.onnx"), "{}", stderr(&o));
+}
+
+#[test]
+fn sweep_accepts_onnx_policies() {
+    let path = random_onnx_policy("sweep.onnx");
+    let spec = format!("onnx:{}", path.display());
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("sweep_fig10_onnx");
+    let _ = std::fs::remove_dir_all(&out);
+    let policies = format!("random,{spec}");
+    let mut args = vec!["sweep", "--figure", "10", "--policies", &policies];
+    args.extend(words("--episodes 1 --exec greedy --set steps=10"));
+    args.extend(["--out", out.to_str().unwrap()]);
+    let o = argus(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("fig10.csv")).expect("fig10.csv");
+    let onnx_rows = csv.lines().filter(|l| l.contains(&spec)).count();
+    assert_eq!(onnx_rows, 5, "{csv}");
+}
+
+#[test]
+fn the_shipped_policy_loads_and_runs() {
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/policy.onnx");
+    let out = Command::new(env!("CARGO_BIN_EXE_argus"))
+        .args([
+            "eval",
+            "--policy",
+            &format!("onnx:{model}"),
+            "--episodes",
+            "2",
+            "--json",
+        ])
+        .args(["--set", "steps=30"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let eta = v["eta"]["mean"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&eta), "{v}");
+}
+
+#[test]
+fn render_writes_an_animated_gif_and_png_frames() {
+    let out = std::env::temp_dir().join(format!("argus-render-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = argus(&[
+        "render",
+        "--policy",
+        "pamts",
+        "--set",
+        "steps=12",
+        "--set",
+        "grid_length=20",
+        "--set",
+        "grid_width=16",
+        "--every",
+        "2",
+        "--png-every",
+        "5",
+        "--cell-px",
+        "6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Steps 0, 2, ..., 12 in the GIF; 0, 5, 10 and the last step as PNGs.
+    let mut opts = gif::DecodeOptions::new();
+    opts.set_color_output(gif::ColorOutput::RGBA);
+    let mut d = opts
+        .read_info(std::fs::File::open(out.join("episode.gif")).unwrap())
+        .unwrap();
+    assert_eq!((d.width(), d.height()), (20 * 6, 16 * 6 + 24));
+    let mut frames = 0;
+    while d.read_next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, 7);
+    for s in [0, 5, 10, 12] {
+        let png = out.join(format!("frame_{s:04}.png"));
+        let bytes = std::fs::read(&png).unwrap_or_else(|_| panic!("{} missing", png.display()));
+        assert_eq!(&bytes[1..4], b"PNG");
+    }
+    let bad = argus(&[
+        "render",
+        "--policy",
+        "pamts",
+        "--uav",
+        "9",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(stderr(&bad).contains("--uav = 9: must be below the mission's number of UAVs (5)"));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_later_flag_overrides_an_earlier_one() {
+    // scripts/evaluate.sh passes `--exec greedy` before the user's flags.
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/policy.onnx");
+    let policy = format!("onnx:{model}");
+    let o = argus(&[
+        "eval",
+        "--policy",
+        &policy,
+        "--episodes",
+        "1",
+        "--exec",
+        "greedy",
+        "--exec",
+        "sample",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["exec"], "sample");
+}

@@ -1,0 +1,124 @@
+//! One UAV's side of the mission: its maps, its random stream and what it last sensed.
+//!
+//! An [`Agent`] learns about the world only through [`Sensing`] (from the world) and
+//! [`MapDelta`]s (from peers, relayed by the world); it emits its own delta and an action.
+//! The in-process simulator and `uav_node` drive the same type.
+
+use crate::config::MissionConfig;
+use crate::geometry::{Action, Footprint, Grid};
+use crate::maps::{DeltaError, Knowledge, MapDelta, ObsParams};
+use crate::policy::{AgentView, Policy};
+use crate::rng::{uav_stream, Rng};
+use crate::sensing::Sensing;
+use std::sync::Arc;
+
+/// A UAV agent: local maps, random stream, last sensing.
+#[derive(Clone, Debug)]
+pub struct Agent {
+    id: u16,
+    config: Arc<MissionConfig>,
+    footprint: Arc<Footprint>,
+    knowledge: Knowledge,
+    sensing: Sensing,
+    rng: Rng,
+    published: u32,
+}
+
+impl Agent {
+    /// Agent `id` of a mission with a validated configuration.
+    pub fn new(config: Arc<MissionConfig>, footprint: Arc<Footprint>, id: u16) -> Self {
+        let knowledge = Knowledge::new(
+            Grid::of(&config),
+            config.uavs as usize,
+            config.targets as usize,
+            config.sighting_window(),
+        );
+        Self {
+            id,
+            rng: uav_stream(config.seed, id),
+            config,
+            footprint,
+            knowledge,
+            sensing: Sensing::default(),
+            published: 0,
+        }
+    }
+
+    /// This UAV's id.
+    pub fn id(&self) -> u16 {
+        self.id
+    }
+
+    /// Its maps.
+    pub fn knowledge(&self) -> &Knowledge {
+        &self.knowledge
+    }
+
+    /// What it sensed last.
+    pub fn sensing(&self) -> &Sensing {
+        &self.sensing
+    }
+
+    /// The current step (of the last sensing).
+    pub fn step(&self) -> u32 {
+        self.sensing.step
+    }
+
+    /// Takes in this step's sensing: MC over the FOV, targets in the FOV, UAVs in range.
+    pub fn sense(&mut self, s: &Sensing) {
+        self.sensing.clone_from(s);
+        let t = s.step;
+        self.knowledge.observe_fov(&self.footprint, s.cell, t);
+        for &(k, c) in &s.targets {
+            self.knowledge.record_target(k, c, t);
+        }
+        for &(j, c) in &s.uavs_in_range {
+            self.knowledge.record_uav(j, c, t);
+        }
+    }
+
+    /// Writes the delta a peer needs: tiles changed since the last publish, live sightings.
+    pub fn publish(&mut self, out: &mut MapDelta) {
+        let t = self.sensing.step;
+        self.knowledge.delta_since(self.id, self.published, t, out);
+        self.published = out.version;
+    }
+
+    /// Merges a peer's delta; refused whole if it does not fit the maps.
+    pub fn merge(&mut self, d: &MapDelta) -> Result<(), DeltaError> {
+        self.knowledge.merge(d, self.sensing.step)
+    }
+
+    /// [`Self::merge`] for a delta already checked against this mission (the relay's output).
+    pub fn merge_trusted(&mut self, d: &MapDelta) {
+        self.knowledge.merge_trusted(d, self.sensing.step);
+    }
+
+    /// Writes o_t (spec §4) into `out` (`4 * crop * crop` floats).
+    pub fn observe(&self, out: &mut [f32]) {
+        self.knowledge.write_observation(
+            self.id,
+            self.sensing.cell,
+            self.sensing.step,
+            ObsParams::of(&self.config),
+            out,
+        );
+    }
+
+    /// Asks `policy` for the next action from this agent's local knowledge only.
+    pub fn act(&mut self, policy: &mut dyn Policy) -> Action {
+        let view = AgentView {
+            id: self.id,
+            config: &self.config,
+            footprint: &self.footprint,
+            sensing: &self.sensing,
+            knowledge: &self.knowledge,
+        };
+        policy.act(&view, &mut self.rng)
+    }
+
+    /// The agent's random stream (for policies driven from outside, such as a batched net).
+    pub fn rng(&mut self) -> &mut Rng {
+        &mut self.rng
+    }
+}

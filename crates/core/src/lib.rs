@@ -1,0 +1,30 @@
+//! The domain model of CMUOMMT (cooperative multi-UAV observation of multiple moving targets)
+//! as normalised by `spec/cmuommt.md`: grid, FOV, targets, the four observation-history maps
+//! as timestamps, their tiles and deltas, observation crops, reward, metrics, and an
+//! in-process simulator. No ROS, no async, no file I/O: the nodes and the trainer build on it.
+
+pub mod agent;
+pub mod config;
+pub mod geometry;
+pub mod maps;
+pub mod metrics;
+pub mod policy;
+pub mod relay;
+pub mod reward;
+pub mod rng;
+pub mod sensing;
+pub mod sim;
+pub mod sweep;
+pub mod targets;
+pub mod world;
+
+pub use agent::Agent;
+pub use config::{ConfigError, FovShape, MissionConfig, RewardWeights, TargetMotion};
+pub use geometry::{Action, Cell, Footprint, Grid};
+pub use maps::{Knowledge, MapDelta, Sighting};
+pub use metrics::{EpisodeMetrics, Estimate, MetricsSummary};
+pub use policy::{ActionSelection, AgentView, Policy, PolicyFactory};
+pub use rng::Rng;
+pub use sensing::Sensing;
+pub use sim::{evaluate, Episode, Mission, VecMission};
+pub use world::{TargetSim, World};

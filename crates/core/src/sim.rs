@@ -1,0 +1,364 @@
+//! The in-process simulator: one [`World`], one [`Agent`] per UAV and a [`Relay`] wired
+//! together in the step order of spec §2, and a vectorized form that steps many episodes at
+//! once (rayon across episodes) into one observation buffer.
+
+use crate::agent::Agent;
+use crate::config::{ConfigError, MissionConfig};
+use crate::geometry::{Action, Cell, Footprint, Grid};
+use crate::maps::MapDelta;
+use crate::metrics::EpisodeMetrics;
+use crate::policy::{Policy, PolicyFactory};
+use crate::relay::Relay;
+use crate::reward::{self, RewardTerms};
+use crate::rng::episode_seed;
+use crate::sensing::Sensing;
+use crate::world::World;
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// One episode in one process.
+#[derive(Clone, Debug)]
+pub struct Mission {
+    config: Arc<MissionConfig>,
+    world: World,
+    agents: Vec<Agent>,
+    relay: Relay,
+    order: Vec<usize>,
+    sensing: Sensing,
+    delta: MapDelta,
+    rewards: Vec<RewardTerms>,
+    agent_beta: Vec<f64>,
+    global_beta: f64,
+    eta: f64,
+}
+
+impl Mission {
+    /// Resets a mission (spec §2, t = 0: place, sense, merge).
+    pub fn new(config: MissionConfig) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let config = Arc::new(config);
+        let footprint = Arc::new(Footprint::of(&config));
+        let m = config.uavs as usize;
+        let agents = (0..m)
+            .map(|i| Agent::new(config.clone(), footprint.clone(), i as u16))
+            .collect();
+        let mut mission = Self {
+            world: World::new(config.clone(), footprint),
+            relay: Relay::new(
+                Grid::of(&config),
+                m,
+                config.targets as usize,
+                config.sighting_window(),
+            ),
+            agents,
+            order: (0..m).collect(),
+            sensing: Sensing::default(),
+            delta: MapDelta::default(),
+            rewards: vec![RewardTerms::default(); m],
+            agent_beta: vec![0.0; m],
+            global_beta: 0.0,
+            eta: 0.0,
+            config,
+        };
+        mission.sense_and_merge();
+        Ok(mission)
+    }
+
+    /// Steps the UAVs in this order (a permutation of `0..M`) instead of by id. The outcome
+    /// must not depend on it; tests use it to check exactly that.
+    pub fn set_order(&mut self, order: Vec<usize>) {
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert!(
+            sorted.iter().copied().eq(0..self.agents.len()),
+            "order must be a permutation"
+        );
+        self.order = order;
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &MissionConfig {
+        &self.config
+    }
+
+    /// The world (truth).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The agents, by id.
+    pub fn agents(&self) -> &[Agent] {
+        &self.agents
+    }
+
+    /// The relay.
+    pub fn relay(&self) -> &Relay {
+        &self.relay
+    }
+
+    /// Whether all T steps have run.
+    pub fn is_done(&self) -> bool {
+        self.world.is_done()
+    }
+
+    /// Each UAV's reward terms for the last step (credited to its last action).
+    pub fn rewards(&self) -> &[RewardTerms] {
+        &self.rewards
+    }
+
+    /// Spec §2 steps 4 (agents' side) and 5: every agent takes its sensing and publishes; then
+    /// every agent merges what the relay hands it from each in-range peer.
+    fn sense_and_merge(&mut self) {
+        for &i in &self.order {
+            self.world.sensing(i, &mut self.sensing);
+            self.agents[i].sense(&self.sensing);
+            self.agents[i].publish(&mut self.delta);
+            // An agent's own delta fits by construction; deltas from a network go through
+            // the checked `Relay::accept`.
+            self.relay.accept_trusted(&self.delta);
+        }
+        for &r in &self.order {
+            for &s in &self.order {
+                if self.world.in_range(r, s) {
+                    self.relay.deliver(r, s, &mut self.delta);
+                    // The relay checked the sender's delta when it accepted it.
+                    self.agents[r].merge_trusted(&self.delta);
+                }
+            }
+        }
+    }
+
+    /// Runs one step (spec §2, steps 2-7 for the given actions); rewards are then in
+    /// [`Self::rewards`].
+    pub fn step(&mut self, actions: &[Action]) {
+        self.world.advance(actions);
+        self.sense_and_merge();
+        self.score();
+    }
+
+    fn score(&mut self) {
+        let cfg = &*self.config;
+        let t = self.world.step();
+        let cells = cfg.cells();
+        let d_s = cfg.sensing_range;
+        let eta = self.world.running_eta();
+        let global_beta = self.world.running_beta();
+        let global_tracking = eta - self.eta;
+        let global_exploration =
+            reward::exploration(cells, cfg.uavs, d_s, global_beta, self.global_beta);
+        let uav_cells = self.world.uav_cells();
+        let target_cells = self.world.target_cells();
+        let reach2 = d_s * d_s;
+        for i in 0..self.agents.len() {
+            let me = uav_cells[i];
+            fn near(
+                me: Cell,
+                cs: &[Cell],
+                skip: Option<usize>,
+                reach2: f64,
+            ) -> impl Iterator<Item = f64> + '_ {
+                cs.iter()
+                    .enumerate()
+                    .filter(move |&(j, c)| Some(j) != skip && (me.dist2(*c) as f64) < reach2)
+                    .map(move |(_, c)| me.dist(*c))
+            }
+            let k = self.agents[i].knowledge();
+            let beta = reward::exploration_rate(k.cells().step_sum(), t, cells);
+            self.rewards[i] = RewardTerms {
+                local_tracking: reward::local_tracking(d_s, near(me, target_cells, None, reach2)),
+                global_tracking,
+                history_tracking: k.target_value_sum_clipped(t, cfg.target_decay),
+                local_exploration: reward::exploration(
+                    cells,
+                    cfg.uavs,
+                    d_s,
+                    beta,
+                    self.agent_beta[i],
+                ),
+                global_exploration,
+                proximity: reward::proximity(d_s, near(me, uav_cells, Some(i), reach2)),
+                boundary: reward::boundary(self.world.rejected()[i]),
+            };
+            self.agent_beta[i] = beta;
+        }
+        self.eta = eta;
+        self.global_beta = global_beta;
+    }
+
+    /// Asks every UAV's policy for its next action (`policies[i]` drives UAV `i`).
+    pub fn act(&mut self, policies: &mut [Box<dyn Policy>], actions: &mut [Action]) {
+        for &i in &self.order {
+            actions[i] = self.agents[i].act(policies[i].as_mut());
+        }
+    }
+
+    /// Writes every UAV's o_t into `out` (`M` samples of `4 * crop * crop`, by id).
+    pub fn observe(&self, out: &mut [f32]) {
+        let n = 4 * (self.config.crop * self.config.crop) as usize;
+        for (agent, o) in self.agents.iter().zip(out.chunks_exact_mut(n)) {
+            agent.observe(o);
+        }
+    }
+
+    /// The metrics so far (final once [`Self::is_done`]).
+    pub fn metrics(&self) -> EpisodeMetrics {
+        self.world.metrics()
+    }
+
+    /// Runs a whole episode with one policy per UAV from `factory`; returns its metrics and,
+    /// per step `0..=T`, the UAV cells.
+    pub fn run(config: MissionConfig, factory: &dyn PolicyFactory) -> Result<Episode, ConfigError> {
+        let mut mission = Mission::new(config)?;
+        let m = mission.agents.len();
+        let mut policies: Vec<_> = (0..m as u16)
+            .map(|i| factory.build(&mission.config, i))
+            .collect();
+        let mut actions = vec![Action::STAY; m];
+        let mut tracks = Vec::with_capacity(mission.config.steps as usize + 1);
+        tracks.push(mission.world.uav_cells().to_vec());
+        while !mission.is_done() {
+            mission.act(&mut policies, &mut actions);
+            mission.step(&actions);
+            tracks.push(mission.world.uav_cells().to_vec());
+        }
+        Ok(Episode {
+            metrics: mission.metrics(),
+            tracks,
+        })
+    }
+}
+
+/// The outcome of one episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Episode {
+    /// eta, sigma, beta.
+    pub metrics: EpisodeMetrics,
+    /// `tracks[t][i]`: UAV `i`'s cell at step `t`.
+    pub tracks: Vec<Vec<Cell>>,
+}
+
+/// Runs `episodes` episodes (seeds `config.seed + i`) in parallel and returns their metrics
+/// in episode order.
+pub fn evaluate(
+    config: &MissionConfig,
+    factory: &dyn PolicyFactory,
+    episodes: usize,
+) -> Result<Vec<EpisodeMetrics>, ConfigError> {
+    config.validate()?;
+    (0..episodes as u64)
+        .into_par_iter()
+        .map(|i| {
+            let cfg = MissionConfig {
+                seed: episode_seed(config.seed, i),
+                ..config.clone()
+            };
+            Mission::run(cfg, factory).map(|e| e.metrics)
+        })
+        .collect()
+}
+
+/// Many episodes stepped together, for training and throughput. Sample `e * M + i` of every
+/// buffer is UAV `i` of episode slot `e`.
+pub struct VecMission {
+    config: MissionConfig,
+    missions: Vec<Mission>,
+    next_episode: u64,
+}
+
+impl VecMission {
+    /// `envs` episodes with seeds `config.seed + 0..envs`.
+    pub fn new(config: MissionConfig, envs: usize) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let mut v = Self {
+            config,
+            missions: Vec::with_capacity(envs),
+            next_episode: 0,
+        };
+        v.missions = (0..envs)
+            .map(|_| v.next_mission())
+            .collect::<Result<_, _>>()?;
+        Ok(v)
+    }
+
+    fn next_mission(&mut self) -> Result<Mission, ConfigError> {
+        let seed = episode_seed(self.config.seed, self.next_episode);
+        self.next_episode += 1;
+        Mission::new(MissionConfig {
+            seed,
+            ..self.config.clone()
+        })
+    }
+
+    /// Number of episode slots.
+    pub fn envs(&self) -> usize {
+        self.missions.len()
+    }
+
+    /// Samples per step: envs * M.
+    pub fn agents(&self) -> usize {
+        self.missions.len() * self.config.uavs as usize
+    }
+
+    /// Floats per observation sample.
+    pub fn obs_len(&self) -> usize {
+        4 * (self.config.crop * self.config.crop) as usize
+    }
+
+    /// The episodes.
+    pub fn missions(&self) -> &[Mission] {
+        &self.missions
+    }
+
+    /// Steps every episode with `actions` (one per sample) and writes each sample's total
+    /// reward into `rewards`.
+    pub fn step(&mut self, actions: &[Action], rewards: &mut [f32]) {
+        let m = self.config.uavs as usize;
+        let w = self.config.reward;
+        self.missions
+            .par_iter_mut()
+            .zip(actions.par_chunks(m))
+            .zip(rewards.par_chunks_mut(m))
+            .for_each(|((mission, a), r)| {
+                mission.step(a);
+                for (r, terms) in r.iter_mut().zip(mission.rewards()) {
+                    *r = terms.total(&w) as f32;
+                }
+            });
+    }
+
+    /// Steps every episode with each UAV's own policy (`policies[e * M + i]`).
+    pub fn step_with(&mut self, policies: &mut [Box<dyn Policy>], actions: &mut [Action]) {
+        let m = self.config.uavs as usize;
+        self.missions
+            .par_iter_mut()
+            .zip(policies.par_chunks_mut(m))
+            .zip(actions.par_chunks_mut(m))
+            .for_each(|((mission, p), a)| {
+                mission.act(p, a);
+                mission.step(a);
+            });
+    }
+
+    /// Writes every sample's observation into `out` (`agents() * obs_len()` floats).
+    pub fn observe(&self, out: &mut [f32]) {
+        let n = self.obs_len() * self.config.uavs as usize;
+        self.missions
+            .par_iter()
+            .zip(out.par_chunks_mut(n))
+            .for_each(|(mission, o)| mission.observe(o));
+    }
+
+    /// Whether the current episodes have ended (all share T).
+    pub fn is_done(&self) -> bool {
+        self.missions.iter().all(Mission::is_done)
+    }
+
+    /// Replaces every episode with the next seeds; returns the finished episodes' metrics.
+    pub fn reset(&mut self) -> Vec<EpisodeMetrics> {
+        let finished = self.missions.iter().map(Mission::metrics).collect();
+        for i in 0..self.missions.len() {
+            self.missions[i] = self.next_mission().expect("config was validated");
+        }
+        finished
+    }
+}

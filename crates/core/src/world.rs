@@ -1,0 +1,280 @@
+//! The world: the truth of a mission (UAV positions, targets, global stamps), its clock, and
+//! what each UAV senses and who can talk to whom. It also scores the mission (spec §7).
+
+use crate::config::MissionConfig;
+use crate::geometry::{Action, Cell, Footprint, Grid};
+use crate::maps::StampGrid;
+use crate::metrics::EpisodeMetrics;
+use crate::rng::{world_stream, Rng};
+use crate::sensing::Sensing;
+use crate::targets::Targets;
+use rand::seq::index::sample;
+use std::sync::Arc;
+
+/// The mission's truth and clock.
+#[derive(Clone, Debug)]
+pub struct World {
+    config: Arc<MissionConfig>,
+    footprint: Arc<Footprint>,
+    grid: Grid,
+    step: u32,
+    uav_cells: Vec<Cell>,
+    rejected: Vec<bool>,
+    sim: TargetSim,
+    target_cells: Vec<Cell>,
+    stamps: StampGrid,
+    /// Per target: steps `1..=t` at which it was observed.
+    observed_steps: Vec<u32>,
+    /// Per target: whether it is observed at the current step.
+    observed_now: Vec<bool>,
+    comm_range2: f64,
+}
+
+impl World {
+    /// Resets a mission: UAVs on distinct uniform cells, then the targets (all from the world
+    /// stream of `config.seed`), then the sensing of step 0.
+    pub fn new(config: Arc<MissionConfig>, footprint: Arc<Footprint>) -> Self {
+        let grid = Grid::of(&config);
+        let (uav_cells, sim) = genesis(&config);
+        let n = sim.targets.len();
+        let mut world = Self {
+            comm_range2: config.comm_range * config.comm_range,
+            grid,
+            step: 0,
+            uav_cells,
+            rejected: vec![false; config.uavs as usize],
+            target_cells: vec![Cell::default(); n],
+            sim,
+            stamps: StampGrid::new(grid),
+            observed_steps: vec![0; n],
+            observed_now: vec![false; n],
+            config,
+            footprint,
+        };
+        world.sense();
+        world
+    }
+
+    /// The mission configuration.
+    pub fn config(&self) -> &MissionConfig {
+        &self.config
+    }
+
+    /// The current step.
+    pub fn step(&self) -> u32 {
+        self.step
+    }
+
+    /// Whether the mission has run all its steps.
+    pub fn is_done(&self) -> bool {
+        self.step >= self.config.steps
+    }
+
+    /// True UAV cells, by id.
+    pub fn uav_cells(&self) -> &[Cell] {
+        &self.uav_cells
+    }
+
+    /// Whether each UAV's last move was rejected (it would have left the grid).
+    pub fn rejected(&self) -> &[bool] {
+        &self.rejected
+    }
+
+    /// True target cells, by id.
+    pub fn target_cells(&self) -> &[Cell] {
+        &self.target_cells
+    }
+
+    /// The targets' continuous state.
+    pub fn targets(&self) -> &Targets {
+        &self.sim.targets
+    }
+
+    /// The global t_stamp map (union of all FOVs).
+    pub fn stamps(&self) -> &StampGrid {
+        &self.stamps
+    }
+
+    /// Whether each target is observed at the current step (O_t, eq. 1).
+    pub fn observed_now(&self) -> &[bool] {
+        &self.observed_now
+    }
+
+    /// Whether UAVs `i` and `j` can communicate now (`d < d_c`, strict).
+    pub fn in_range(&self, i: usize, j: usize) -> bool {
+        i != j && (self.uav_cells[i].dist2(self.uav_cells[j]) as f64) < self.comm_range2
+    }
+
+    /// Advances one step (spec §2, steps 2-4): UAVs move, targets move, sensing.
+    /// `actions[i]` is UAV `i`'s action; a move off the grid leaves it in place, flagged.
+    pub fn advance(&mut self, actions: &[Action]) {
+        self.move_uavs(actions);
+        self.sim.step();
+        self.step += 1;
+        self.sense();
+    }
+
+    /// [`World::advance`] with the targets' next positions given (by a separate target
+    /// simulation, e.g. `target_sim_node`) instead of simulated here: `positions[k]` is
+    /// target `k`'s, each in `[0, C_L] x [0, C_W]`.
+    pub fn advance_with_targets(&mut self, actions: &[Action], positions: &[(f64, f64)]) {
+        assert_eq!(
+            positions.len(),
+            self.sim.targets.len(),
+            "one position per target"
+        );
+        self.move_uavs(actions);
+        for (k, &(x, y)) in positions.iter().enumerate() {
+            self.sim.targets.x[k] = x;
+            self.sim.targets.y[k] = y;
+        }
+        self.step += 1;
+        self.sense();
+    }
+
+    fn move_uavs(&mut self, actions: &[Action]) {
+        assert_eq!(actions.len(), self.uav_cells.len(), "one action per UAV");
+        for (i, &a) in actions.iter().enumerate() {
+            let next = a.apply(self.uav_cells[i]);
+            self.rejected[i] = !self.grid.contains(next);
+            if !self.rejected[i] {
+                self.uav_cells[i] = next;
+            }
+        }
+    }
+
+    fn sense(&mut self) {
+        let t = self.step;
+        for k in 0..self.sim.targets.len() {
+            self.target_cells[k] = self.sim.targets.cell(k);
+        }
+        self.observed_now.fill(false);
+        for &u in &self.uav_cells {
+            self.stamps.observe(&self.footprint, u, t, |_, _, _| {});
+            for (k, &c) in self.target_cells.iter().enumerate() {
+                self.observed_now[k] |= self.footprint.covers(u, c);
+            }
+        }
+        if t > 0 {
+            for (n, &seen) in self.observed_steps.iter_mut().zip(&self.observed_now) {
+                *n += u32::from(seen);
+            }
+        }
+    }
+
+    /// Fills `out` with what UAV `i` senses at the current step.
+    pub fn sensing(&self, i: usize, out: &mut Sensing) {
+        out.clear();
+        out.step = self.step;
+        let me = self.uav_cells[i];
+        out.cell = me;
+        for (k, &c) in self.target_cells.iter().enumerate() {
+            if self.footprint.covers(me, c) {
+                out.targets.push((k as u16, c));
+            }
+        }
+        for (j, &c) in self.uav_cells.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            if self.footprint.covers(me, c) {
+                out.uavs_in_fov.push((j as u16, c));
+            }
+            if self.in_range(i, j) {
+                out.uavs_in_range.push((j as u16, c));
+            }
+        }
+    }
+
+    /// Running average observation rate eta_t = (1/(N t)) sum_j sum_{tau<=t} O_tau(v_j);
+    /// 0 at t = 0 or without targets.
+    pub fn running_eta(&self) -> f64 {
+        let n = self.observed_steps.len();
+        if self.step == 0 || n == 0 {
+            return 0.0;
+        }
+        let total: u64 = self.observed_steps.iter().map(|&s| u64::from(s)).sum();
+        total as f64 / (n as f64 * f64::from(self.step))
+    }
+
+    /// Global beta_t = sum t_stamp / (t C_L C_W); 0 at t = 0.
+    pub fn running_beta(&self) -> f64 {
+        if self.step == 0 {
+            return 0.0;
+        }
+        self.stamps.step_sum() as f64 / (f64::from(self.step) * self.grid.cells() as f64)
+    }
+
+    /// The metrics of eqs. 2-5 over steps `1..=t` so far, normalised by `t` (all 0 at t = 0);
+    /// at the last step they are [`World::metrics`].
+    pub fn running_metrics(&self) -> EpisodeMetrics {
+        EpisodeMetrics::from_counts(
+            &self.observed_steps,
+            self.step.max(1),
+            self.stamps.step_sum(),
+            self.grid.cells(),
+        )
+    }
+
+    /// The metrics of eqs. 2-5 over steps `1..=t` so far, normalised by the mission length T.
+    pub fn metrics(&self) -> EpisodeMetrics {
+        EpisodeMetrics::from_counts(
+            &self.observed_steps,
+            self.config.steps,
+            self.stamps.step_sum(),
+            self.grid.cells(),
+        )
+    }
+}
+
+/// The targets of a mission and the world stream that moves them: what `target_sim_node` runs
+/// on its own, and what [`World::advance`] runs inside the world. Both start from the same
+/// stream position, after the UAVs' placement, so both produce the same positions.
+#[derive(Clone, Debug)]
+pub struct TargetSim {
+    rng: Rng,
+    targets: Targets,
+    step: u32,
+}
+
+impl TargetSim {
+    /// The targets of `config` at step 0.
+    pub fn new(config: &MissionConfig) -> Self {
+        genesis(config).1
+    }
+
+    /// Moves every target one step.
+    pub fn step(&mut self) {
+        self.targets.step(&mut self.rng);
+        self.step += 1;
+    }
+
+    /// The step the positions belong to.
+    pub fn current_step(&self) -> u32 {
+        self.step
+    }
+
+    /// The targets' state.
+    pub fn targets(&self) -> &Targets {
+        &self.targets
+    }
+}
+
+/// The world stream of `config.seed`: the UAVs on distinct uniform cells, then the targets.
+fn genesis(config: &MissionConfig) -> (Vec<Cell>, TargetSim) {
+    let grid = Grid::of(config);
+    let mut rng = world_stream(config.seed);
+    let uav_cells = sample(&mut rng, grid.cells(), config.uavs as usize)
+        .into_iter()
+        .map(|i| grid.cell(i))
+        .collect();
+    let targets = Targets::reset(config, &mut rng);
+    (
+        uav_cells,
+        TargetSim {
+            rng,
+            targets,
+            step: 0,
+        },
+    )
+}

@@ -1,0 +1,27 @@
+//! `uav_node`: see [`uav`].
+
+mod uav;
+
+use clap::Parser;
+use std::process::ExitCode;
+use uav::{UavArgs, UavOutcome};
+
+fn main() -> ExitCode {
+    argus_ros::dds::init_logging();
+    match uav::run(UavArgs::parse()) {
+        Ok(UavOutcome::Completed(c)) => {
+            tracing::info!(
+                foreign = c.foreign,
+                stale = c.stale,
+                malformed = c.malformed,
+                "mission completed"
+            );
+            ExitCode::SUCCESS
+        }
+        Ok(UavOutcome::Interrupted) => ExitCode::from(130),
+        Err(e) => {
+            eprintln!("uav_node: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

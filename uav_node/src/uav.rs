@@ -1,0 +1,133 @@
+//! `uav_node`: one UAV's process. It holds its own agent (maps, memory, stream) and policy,
+//! takes its sensing and inbox from the world, and publishes its map delta and its action.
+
+use anyhow::{anyhow, bail, Context as _, Result};
+use argus_args::{Exec, PolicyArg};
+use argus_core::PolicyFactory;
+use argus_msgs::std_types::{OccupancyGrid, Time};
+use argus_msgs::{InboxMsg, MapTilesMsg, SensingMsg, UavActionMsg};
+use argus_ros::dds::{self, names, qos, NetworkArgs};
+use argus_ros::mission;
+use argus_ros::viz;
+use argus_runtime::{Counters, UavRuntime};
+use clap::Parser;
+use futures::StreamExt;
+use ros2_client::{Publisher, Subscription};
+
+/// Options of `uav_node`.
+#[derive(Parser, Debug)]
+#[command(
+    name = "uav_node",
+    about = "One UAV of an Argus mission, with its own maps and policy."
+)]
+pub struct UavArgs {
+    /// This UAV's id, below the mission's number of UAVs.
+    #[arg(long)]
+    pub id: u16,
+    /// The policy: `onnx:PATH` (run by ONNX Runtime) or a baseline (random, random-waypoint,
+    /// a-cmommt, p-cmommt, pamts).
+    #[arg(long, default_value = "onnx:models/policy.onnx")]
+    pub policy: PolicyArg,
+    /// How an ONNX policy picks its action from the probabilities.
+    #[arg(long, value_enum, default_value_t = Exec::Sample)]
+    pub exec: Exec,
+    /// Timeouts.
+    #[command(flatten)]
+    pub join: mission::JoinArgs,
+    /// Network interfaces.
+    #[command(flatten)]
+    pub net: NetworkArgs,
+}
+
+/// How a uav_node run ended.
+#[derive(Debug)]
+pub enum UavOutcome {
+    /// It took part until the last step; what it refused.
+    Completed(Counters),
+    /// Stopped by a signal.
+    Interrupted,
+}
+
+/// Runs `uav_node` with `args`.
+pub fn run(args: UavArgs) -> Result<UavOutcome> {
+    let policy = args.policy.load(args.exec)?;
+    let id = args.id;
+    dds::runtime()?.block_on(async {
+        let context = dds::context(&args.net)?;
+        let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node")?;
+        let mission::Joined {
+            mission_id,
+            config,
+            viz_every,
+        } = mission::join(&mut node, args.join.join_timeout()).await?;
+        if u32::from(id) >= config.uavs {
+            bail!("--id = {id}: must be below the mission's number of UAVs ({})", config.uavs);
+        }
+        policy.check(&config)?;
+        tracing::info!(mission_id, id, policy = %args.policy, "joined the mission");
+        let steps = config.steps;
+        let mut uav = UavRuntime::new(config.clone(), mission_id, id, policy.build(&config, id));
+        let step_qos = qos::per_step();
+        let sensing: Subscription<SensingMsg> = dds::subscription::<SensingMsg>(&mut node, &names::sensing(id), &step_qos)?;
+        let inbox: Subscription<InboxMsg> = dds::subscription::<InboxMsg>(&mut node, &names::inbox(id), &step_qos)?;
+        let tiles: Publisher<MapTilesMsg> = dds::publisher::<MapTilesMsg>(&mut node, &names::map_tiles(id), &step_qos)?;
+        let action: Publisher<UavActionMsg> = dds::publisher::<UavActionMsg>(&mut node, &names::action(id), &step_qos)?;
+        let map: Publisher<OccupancyGrid> = dds::publisher::<OccupancyGrid>(&mut node, &names::map(id), &qos::viz())?;
+        let mut sensing_in = Box::pin(sensing.async_stream());
+        let mut inbox_in = Box::pin(inbox.async_stream());
+        let idle = args.join.idle_timeout();
+        let shutdown = dds::shutdown_signal();
+        tokio::pin!(shutdown);
+        let outcome = loop {
+            tokio::select! {
+                r = sensing_in.next() => match r {
+                    Some(Ok((msg, _))) => match uav.on_sensing(msg) {
+                        Ok(out) => {
+                            if let Err(e) = tiles.publish(out) {
+                                break Err(anyhow!("cannot publish tiles: {e:?}"));
+                            }
+                        }
+                        Err(e) => tracing::warn!("refused a sensing message: {e}"),
+                    },
+                    Some(Err(e)) => tracing::warn!("refused an undecodable sensing message: {e:?}"),
+                    None => break Err(anyhow!("the sensing topic closed")),
+                },
+                r = inbox_in.next() => match r {
+                    Some(Ok((msg, _))) => {
+                        let step = msg.step;
+                        match uav.on_inbox(msg) {
+                            // The last step takes no action.
+                            Ok(_) if step >= steps => {
+                                break Ok(UavOutcome::Completed(uav.counters().clone()));
+                            }
+                            Ok(out) => {
+                                if let Err(e) = action.publish(out) {
+                                    break Err(anyhow!("cannot publish the action: {e:?}"));
+                                }
+                                if viz_every > 0 && step.is_multiple_of(viz_every) {
+                                    let grid = viz::recency_map(uav.agent().knowledge(), step, Time::now());
+                                    if let Err(e) = map.publish(grid) {
+                                        tracing::warn!("cannot publish the map: {e:?}");
+                                    }
+                                }
+                            }
+                            Err(e) => tracing::warn!("refused an inbox: {e}"),
+                        }
+                    }
+                    Some(Err(e)) => tracing::warn!("refused an undecodable inbox: {e:?}"),
+                    None => break Err(anyhow!("the inbox topic closed")),
+                },
+                _ = tokio::time::sleep(idle) => {
+                    let step = uav.agent().step();
+                    break Err(anyhow!("nothing from world_node for {} s (at step {step})", idle.as_secs()));
+                }
+                _ = &mut shutdown => break Ok(UavOutcome::Interrupted),
+            }
+        };
+        drop((sensing_in, inbox_in));
+        drop((sensing, inbox, tiles, action, map));
+        dds::close(node, spinner, context).await;
+        outcome
+    })
+    .context(format!("uav_node {id}"))
+}

@@ -1,0 +1,446 @@
+//! `world_node`: the mission's clock and truth over DDS. It publishes the mission, waits for
+//! every node to join, then runs [`argus_runtime::drive`] with DDS as the link, publishes the
+//! metrics every step and writes the report.
+
+use anyhow::{bail, Context as _, Result};
+use argus_args::ScenarioArgs;
+use argus_msgs::std_types::{
+    Float64MultiArray, MarkerArray, OccupancyGrid, PoseStamped, RosType, Time,
+};
+use argus_msgs::{
+    InboxMsg, MapTilesMsg, MissionMetricsMsg, MissionSpecMsg, SensingMsg, TargetStatesMsg,
+    UavActionMsg,
+};
+use argus_record::Recorder;
+use argus_ros::dds::{self, names, qos, NetworkArgs};
+use argus_ros::viz::{self, Trails};
+use argus_runtime::{drive, Incoming, MissionReport, Pace, WorldLink, WorldRuntime};
+use clap::Parser;
+use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};
+use ros2_client::{Node, Publisher, Subscription};
+use serde::de::DeserializeOwned;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Options of `world_node`.
+#[derive(Parser, Debug)]
+#[command(
+    name = "world_node",
+    about = "The world of an Argus mission: clock, truth, radio and score."
+)]
+pub struct WorldArgs {
+    /// The mission.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Id tagging every message of this mission (default: drawn from the clock).
+    #[arg(long)]
+    pub mission_id: Option<u64>,
+    /// Lockstep: the longest a phase waits for the UAVs, in milliseconds. A UAV that misses it
+    /// stays in place, is counted, and is not waited for until it is heard from again.
+    #[arg(long, default_value_t = 2000)]
+    pub deadline_ms: u64,
+    /// Real-time mode: one step every 1/RATE seconds instead of lockstep.
+    #[arg(long, value_name = "RATE")]
+    pub rate_hz: Option<f64>,
+    /// How long to wait for target_sim_node and every uav_node to join, in seconds.
+    #[arg(long, default_value_t = 60)]
+    pub join_timeout_s: u64,
+    /// Write the report (metrics, counters, tracks, relay record) as JSON here.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Publish the visualization topics (`/world/markers`, `/uav_N/pose`, and each UAV's
+    /// `/uav_N/map`) every this many steps; 0: none. They never hold up the lockstep.
+    #[arg(long, default_value_t = 1)]
+    pub viz_every: u32,
+    /// Record every topic of the mission (CDR with the `.msg` schemas) into this MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+    /// Network interfaces.
+    #[command(flatten)]
+    pub net: NetworkArgs,
+}
+
+impl WorldArgs {
+    fn pace(&self) -> Result<Pace> {
+        match self.rate_hz {
+            None => {
+                if self.deadline_ms == 0 {
+                    bail!("--deadline-ms = 0: must be at least 1");
+                }
+                Ok(Pace::Lockstep {
+                    deadline: Duration::from_millis(self.deadline_ms),
+                })
+            }
+            Some(r) if r.is_finite() && r > 0.0 && r <= 10_000.0 => Ok(Pace::RealTime {
+                period: Duration::from_secs_f64(1.0 / r),
+            }),
+            Some(r) => bail!("--rate-hz = {r}: must be in (0, 10000]"),
+        }
+    }
+}
+
+/// How a world_node run ended.
+#[derive(Debug)]
+pub enum WorldOutcome {
+    /// The mission ran all its steps.
+    Completed(MissionReport),
+    /// Stopped by a signal before the end (the partial report was still written).
+    Interrupted(MissionReport),
+}
+
+/// Runs `world_node` with `args`.
+pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
+    let config = args.scenario.load()?;
+    let pace = args.pace()?;
+    let mission_id = args.mission_id.unwrap_or_else(clock_mission_id);
+    dds::runtime()?.block_on(async {
+        let context = dds::context(&args.net)?;
+        let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
+        let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
+        let world = Endpoints::new(&mut node, config.uavs as u16, recorder.is_some())?;
+        let spec = MissionSpecMsg::new(mission_id, &config, args.viz_every);
+        if let Some(r) = &mut recorder {
+            r.record(names::MISSION, &spec, Time::now().nanos())?;
+        }
+        world
+            .spec
+            .publish(spec)
+            .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
+        tracing::info!(
+            mission_id,
+            uavs = config.uavs,
+            steps = config.steps,
+            "mission published"
+        );
+        world
+            .wait_for_peers(&node, Duration::from_secs(args.join_timeout_s))
+            .await?;
+        tracing::info!("every node joined; the mission starts");
+        let mut runtime = WorldRuntime::new(config, mission_id)?.with_external_targets();
+        let mut link = DdsLink {
+            endpoints: &world,
+            events: world.events(),
+            viz_every: args.viz_every,
+            trails: Trails::default(),
+            recorder,
+        };
+        let outcome = tokio::select! {
+            r = drive(&mut runtime, &mut link, pace) => Some(r),
+            _ = dds::shutdown_signal() => None,
+        };
+        let mut report = runtime.report();
+        if let Some(Ok(step_us)) = &outcome {
+            report.step_us.clone_from(step_us);
+        }
+        if let Some(path) = &args.report {
+            write_report(&report, path)?;
+        }
+        if let Some(Ok(_)) = outcome {
+            // Let the last inboxes reach the UAVs before the participant goes.
+            tokio::time::sleep(Duration::from_millis(300)).await;
+        }
+        if let Some(r) = link.recorder.take() {
+            let n = r.finish()?;
+            tracing::info!(messages = n, "recording written");
+        }
+        drop(link);
+        drop(world);
+        dds::close(node, spinner, context).await;
+        match outcome {
+            Some(Ok(_)) => Ok(WorldOutcome::Completed(report)),
+            Some(Err(e)) => Err(e.into()),
+            None => Ok(WorldOutcome::Interrupted(report)),
+        }
+    })
+}
+
+fn write_report(report: &MissionReport, path: &std::path::Path) -> Result<()> {
+    let json = serde_json::to_string(report).context("cannot serialize the report")?;
+    std::fs::write(path, json).with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// A mission id from the clock and the process id: a restarted world gets a new one, so the
+/// old mission's messages are refused as foreign.
+fn clock_mission_id() -> u64 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    nanos ^ (u64::from(std::process::id()) << 40)
+}
+
+/// The world's publishers and subscriptions.
+struct Endpoints {
+    spec: Publisher<MissionSpecMsg>,
+    metrics: Publisher<MissionMetricsMsg>,
+    score: Publisher<Float64MultiArray>,
+    sensing: Vec<Publisher<SensingMsg>>,
+    inbox: Vec<Publisher<InboxMsg>>,
+    tiles: Vec<Subscription<MapTilesMsg>>,
+    actions: Vec<Subscription<UavActionMsg>>,
+    targets: Subscription<TargetStatesMsg>,
+    markers: Publisher<MarkerArray>,
+    poses: Vec<Publisher<PoseStamped>>,
+    /// The UAVs' recency maps, subscribed only to be recorded.
+    maps: Vec<Subscription<OccupancyGrid>>,
+}
+
+impl Endpoints {
+    fn new(node: &mut Node, uavs: u16, recording: bool) -> Result<Self> {
+        let step = qos::per_step();
+        let mut this = Self {
+            spec: dds::publisher::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?,
+            metrics: dds::publisher::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())?,
+            score: dds::publisher::<Float64MultiArray>(node, names::SCORE, &qos::metrics())?,
+            targets: dds::subscription::<TargetStatesMsg>(
+                node,
+                names::TARGET_STATES,
+                &qos::target_states(),
+            )?,
+            markers: dds::publisher::<MarkerArray>(node, names::MARKERS, &qos::viz())?,
+            sensing: Vec::new(),
+            inbox: Vec::new(),
+            tiles: Vec::new(),
+            actions: Vec::new(),
+            poses: Vec::new(),
+            maps: Vec::new(),
+        };
+        for i in 0..uavs {
+            this.sensing.push(dds::publisher::<SensingMsg>(
+                node,
+                &names::sensing(i),
+                &step,
+            )?);
+            this.inbox
+                .push(dds::publisher::<InboxMsg>(node, &names::inbox(i), &step)?);
+            this.tiles.push(dds::subscription::<MapTilesMsg>(
+                node,
+                &names::map_tiles(i),
+                &step,
+            )?);
+            this.actions.push(dds::subscription::<UavActionMsg>(
+                node,
+                &names::action(i),
+                &step,
+            )?);
+            this.poses.push(dds::publisher::<PoseStamped>(
+                node,
+                &names::pose(i),
+                &qos::viz(),
+            )?);
+            if recording {
+                this.maps.push(dds::subscription::<OccupancyGrid>(
+                    node,
+                    &names::map(i),
+                    &qos::viz(),
+                )?);
+            }
+        }
+        Ok(this)
+    }
+
+    /// The nodes not matched yet on every topic: `uav_node N` and `target_sim_node`.
+    fn missing(&self, node: &Node) -> Vec<String> {
+        let mut missing: Vec<String> = (0..self.sensing.len())
+            .filter(|&i| {
+                self.sensing[i].get_subscription_count(node) == 0
+                    || self.inbox[i].get_subscription_count(node) == 0
+                    || self.tiles[i].get_publisher_count(node) == 0
+                    || self.actions[i].get_publisher_count(node) == 0
+            })
+            .map(|i| format!("uav_node {i} ({})", names::uav_ns(i as u16)))
+            .collect();
+        if self.targets.get_publisher_count(node) == 0 {
+            missing.push("target_sim_node".to_owned());
+        }
+        missing
+    }
+
+    async fn wait_for_peers(&self, node: &Node, timeout: Duration) -> Result<()> {
+        let until = Instant::now() + timeout;
+        loop {
+            let missing = self.missing(node);
+            if missing.is_empty() {
+                return Ok(());
+            }
+            if Instant::now() >= until {
+                bail!(
+                    "did not join within {} s: {}",
+                    timeout.as_secs(),
+                    missing.join(", ")
+                );
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+    }
+
+    /// Every incoming message, as one stream. A message on one UAV's topic that names another
+    /// UAV, and a sample that cannot be decoded, are rejected here.
+    fn events(&self) -> SelectAll<LocalBoxStream<'_, Event>> {
+        let mut all: Vec<LocalBoxStream<'_, Event>> = Vec::new();
+        all.extend(per_uav(
+            &self.tiles,
+            names::map_tiles,
+            "from_uav",
+            |m| m.from_uav,
+            Incoming::Tiles,
+        ));
+        all.extend(per_uav(
+            &self.actions,
+            names::action,
+            "uav",
+            |m| m.uav,
+            Incoming::Action,
+        ));
+        all.push(
+            self.targets
+                .async_stream()
+                .map(|r| match r {
+                    Ok((m, _)) => Incoming::Targets(m).into(),
+                    Err(e) => Incoming::Rejected(format!("{}: {e:?}", names::TARGET_STATES)).into(),
+                })
+                .boxed_local(),
+        );
+        for (i, sub) in self.maps.iter().enumerate() {
+            all.push(
+                sub.async_stream()
+                    .filter_map(
+                        move |r| async move { r.ok().map(|(m, _)| Event::Map(i as u16, m)) },
+                    )
+                    .boxed_local(),
+            );
+        }
+        stream::select_all(all)
+    }
+}
+
+/// What arrives at the world: the protocol's messages, and UAV maps (only recorded).
+enum Event {
+    Protocol(Incoming),
+    Map(u16, OccupancyGrid),
+}
+
+impl From<Incoming> for Event {
+    fn from(m: Incoming) -> Self {
+        Event::Protocol(m)
+    }
+}
+
+/// One stream per UAV topic of `subs` (UAV `i` on `topic(i)`): a message whose `field`
+/// (`sender`) names another UAV, and a sample that cannot be decoded, are rejected.
+fn per_uav<'a, M: DeserializeOwned + 'static>(
+    subs: &'a [Subscription<M>],
+    topic: fn(u16) -> String,
+    field: &'static str,
+    sender: fn(&M) -> u16,
+    wrap: fn(M) -> Incoming,
+) -> impl Iterator<Item = LocalBoxStream<'a, Event>> + 'a {
+    subs.iter().enumerate().map(move |(i, sub)| {
+        let topic = topic(i as u16);
+        sub.async_stream()
+            .map(move |r| match r {
+                Ok((m, _)) if usize::from(sender(&m)) == i => wrap(m).into(),
+                Ok((m, _)) => {
+                    Incoming::Rejected(format!("{field} {} on {topic}", sender(&m))).into()
+                }
+                Err(e) => Incoming::Rejected(format!("{topic}: {e:?}")).into(),
+            })
+            .boxed_local()
+    })
+}
+
+/// [`WorldLink`] over the world's DDS endpoints, with visualization and recording.
+struct DdsLink<'a> {
+    endpoints: &'a Endpoints,
+    events: SelectAll<LocalBoxStream<'a, Event>>,
+    viz_every: u32,
+    trails: Trails,
+    recorder: Option<Recorder>,
+}
+
+impl DdsLink<'_> {
+    /// Records `msg` when recording; the topic name is only built then.
+    fn record<T: RosType + serde::Serialize, S: AsRef<str>>(
+        &mut self,
+        topic: impl FnOnce() -> S,
+        msg: &T,
+    ) {
+        if let Some(r) = &mut self.recorder {
+            if let Err(e) = r.record(topic().as_ref(), msg, Time::now().nanos()) {
+                tracing::warn!("recording stopped: {e:#}");
+                self.recorder = None;
+            }
+        }
+    }
+}
+
+fn publish<M: serde::Serialize + std::fmt::Debug>(p: &Publisher<M>, m: M, what: &str) {
+    if let Err(e) = p.publish(m) {
+        tracing::warn!("cannot publish {what}: {e:?}");
+    }
+}
+
+impl WorldLink for DdsLink<'_> {
+    fn send_sensing(&mut self, msg: SensingMsg) {
+        let i = msg.uav;
+        self.record(|| names::sensing(i), &msg);
+        publish(&self.endpoints.sensing[i as usize], msg, "sensing");
+    }
+
+    fn send_inbox(&mut self, msg: InboxMsg) {
+        let i = msg.uav;
+        self.record(|| names::inbox(i), &msg);
+        publish(&self.endpoints.inbox[i as usize], msg, "inbox");
+    }
+
+    fn send_metrics(&mut self, msg: MissionMetricsMsg) {
+        let score = Float64MultiArray::labelled(
+            &["step", "eta", "sigma", "beta"],
+            vec![f64::from(msg.step), msg.eta, msg.sigma, msg.beta],
+        );
+        self.record(|| names::SCORE, &score);
+        self.record(|| names::METRICS, &msg);
+        publish(&self.endpoints.score, score, "score");
+        publish(&self.endpoints.metrics, msg, "metrics");
+    }
+
+    fn observe(&mut self, world: &WorldRuntime) {
+        if self.viz_every == 0 {
+            return;
+        }
+        let truth = world.world();
+        self.trails.push(truth.uav_cells());
+        if !truth.step().is_multiple_of(self.viz_every) {
+            return;
+        }
+        let stamp = Time::now();
+        let markers = viz::markers(truth, &self.trails, stamp);
+        self.record(|| names::MARKERS, &markers);
+        publish(&self.endpoints.markers, markers, "markers");
+        for (i, &c) in truth.uav_cells().iter().enumerate() {
+            let pose = viz::pose(c, stamp);
+            self.record(|| names::pose(i as u16), &pose);
+            publish(&self.endpoints.poses[i], pose, "pose");
+        }
+    }
+
+    async fn recv(&mut self, until: Instant) -> Option<Incoming> {
+        loop {
+            let event = tokio::time::timeout_at(until.into(), self.events.next())
+                .await
+                .ok()
+                .flatten()?;
+            match event {
+                Event::Map(i, m) => self.record(|| names::map(i), &m),
+                Event::Protocol(m) => {
+                    match &m {
+                        Incoming::Tiles(t) => self.record(|| names::map_tiles(t.from_uav), t),
+                        Incoming::Action(a) => self.record(|| names::action(a.uav), a),
+                        Incoming::Targets(s) => self.record(|| names::TARGET_STATES, s),
+                        Incoming::Rejected(_) => {}
+                    }
+                    return Some(m);
+                }
+            }
+        }
+    }
+}
