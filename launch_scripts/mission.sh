@@ -17,6 +17,19 @@
 #   --netns NAME      namespace name (default argus-<pid>); it is deleted at the end
 #   --host-network    run on the host network instead (real multi-host missions); then name
 #                     the interfaces with --interface IP (repeatable)
+#   --netfault NODE=SPEC
+#                     UDP faults under NODE's DDS (world_node, target_sim_node, uav_N):
+#                     SPEC as ARGUS_NETFAULT, e.g. loss=0.1,dup=0.1,delay_ms=20,jitter_ms=10,
+#                     reorder=0.25,seed=7 (needs libargus_netfault.so in --bin-dir); the faults
+#                     start when every node has joined (RustDDS discovery under heavy loss is
+#                     slow: see the README), or at once with --netfault-during-join
+#   --fault ACTION:NODE@STEP[:SECONDS]
+#                     at the world's step STEP: kill NODE (SIGKILL), pause it for SECONDS
+#                     (SIGSTOP, then SIGCONT; default 1), or restart it (SIGKILL, then a new
+#                     process with the same options: a new incarnation that rejoins). Repeatable.
+#
+# A target_sim_node or uav_node that exits with status 75 (its DDS threads ended, e.g. after
+# a pause) is started again at once and rejoins the mission.
 #   after --           options for world_node: --scenario FILE, --set key=value, --seed S,
 #                     --deadline-ms MS, --rate-hz R, ...
 #
@@ -34,6 +47,9 @@ netns=argus-$$
 host=0
 interfaces=()
 world_opts=()
+netfaults=()
+netfault_join=0
+faults=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --uavs) uavs=$2; shift 2 ;;
@@ -44,6 +60,9 @@ while [[ $# -gt 0 ]]; do
     --netns) netns=$2; shift 2 ;;
     --host-network) host=1; shift ;;
     --interface) interfaces+=(--interface "$2"); shift 2 ;;
+    --netfault) netfaults+=("$2"); shift 2 ;;
+    --netfault-during-join) netfault_join=1; shift ;;
+    --fault) faults+=("$2"); shift 2 ;;
     --) shift; world_opts=("$@"); break ;;
     *) echo "mission.sh: unknown option $1 (see the header of $0)" >&2; exit 2 ;;
   esac
@@ -57,13 +76,26 @@ for b in world_node target_sim_node uav_node; do
 done
 out=${out:-runs/mission-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
+rm -f "$out/.pids" "$out/.netfault-on"
+
+for f in "${faults[@]}"; do
+  [[ "$f" =~ ^(kill|pause|restart):[a-z_0-9]+@[0-9]+(:[0-9.]+)?$ ]] ||
+    { echo "mission.sh: --fault $f: expected ACTION:NODE@STEP[:SECONDS], ACTION kill, pause or restart" >&2; exit 2; }
+done
+for nf in "${netfaults[@]}"; do
+  [[ "$nf" == *=* ]] || { echo "mission.sh: --netfault $nf: expected NODE=SPEC" >&2; exit 2; }
+  [[ -f "$bin_dir/libargus_netfault.so" ]] ||
+    { echo "mission.sh: --netfault needs $bin_dir/libargus_netfault.so (cargo build -p argus_netfault)" >&2; exit 2; }
+done
 
 pids=()
 names=()
 cleanup() {
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  # Processes started by a --fault restart are recorded in $out/.pids.
+  [[ -f "$out/.pids" ]] && while read -r p; do pids+=("$p"); done <"$out/.pids"
+  for p in "${pids[@]}"; do pkill -TERM -P "$p" 2>/dev/null || true; kill -TERM "$p" 2>/dev/null || true; done
   sleep 0.5
-  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  for p in "${pids[@]}"; do pkill -KILL -P "$p" 2>/dev/null || true; kill -KILL "$p" 2>/dev/null || true; done
   if [[ $host == 0 ]]; then "$here/netns.sh" delete "$netns" 2>/dev/null || true; fi
 }
 trap cleanup EXIT
@@ -76,14 +108,77 @@ else
   run_in() { "$@"; }
 fi
 
-start() { # name, command...
-  local name=$1; shift
-  run_in "$@" >"$out/$name.log" 2>&1 &
-  pids+=($!)
-  names+=("$name")
+# The environment of NODE: the UDP fault library when --netfault names it.
+node_env() {
+  local name=$1 nf
+  for nf in "${netfaults[@]}"; do
+    if [[ "${nf%%=*}" == "$name" ]]; then
+      local gate=""
+      [[ $netfault_join == 1 ]] || gate=",gate=$(cd "$out" && pwd)/.netfault-on"
+      echo "LD_PRELOAD=$(cd "$bin_dir" && pwd)/libargus_netfault.so ARGUS_NETFAULT=${nf#*=}$gate ARGUS_NETFAULT_REPORT=1"
+    fi
+  done
 }
 
-start world_node "$bin_dir/world_node" --set "uavs=$uavs" --report "$out/report.json" "${interfaces[@]}" "${world_opts[@]}"
+declare -A commands
+start() { # name, command... (the world runs once; the others are restarted on status 75)
+  local name=$1; shift
+  commands[$name]=$(printf '%q ' "$@")
+  local envs; envs=$(node_env "$name")
+  if [[ $name == world_node ]]; then
+    run_in env $envs "$@" >>"$out/$name.log" 2>&1 &
+  else
+    (
+      while :; do
+        rc=0; run_in env $envs "$@" || rc=$?
+        [[ $rc == 75 ]] || exit $rc
+        echo "mission.sh: $name lost its DDS threads; starting it again" >&2
+      done
+    ) >>"$out/$name.log" 2>&1 &
+  fi
+  pids+=($!)
+  names+=("$name")
+  echo $! >>"$out/.pids"
+}
+
+# The running process of NODE (the supervised child, or the node itself).
+node_pid() {
+  local k p
+  for k in "${!names[@]}"; do
+    if [[ "${names[$k]}" == "$1" ]]; then
+      p=${pids[$k]}
+      # supervisor subshell -> run_in (exec'd into the node)
+      local child; child=$(pgrep -P "$p" | tail -n 1)
+      echo "${child:-$p}"
+    fi
+  done | tail -n 1
+}
+
+run_fault() { # ACTION:NODE@STEP[:SECONDS]
+  local spec=$1 action node step secs
+  action=${spec%%:*}; spec=${spec#*:}
+  node=${spec%%@*}; spec=${spec#*@}
+  step=${spec%%:*}; secs=1
+  [[ "$spec" == *:* ]] && secs=${spec#*:}
+  until grep -qE "progress step=$step( |\$)" "$out/world_node.log" 2>/dev/null; do
+    kill -0 "$world_pid" 2>/dev/null || return 0
+    sleep 0.02
+  done
+  local pid; pid=$(node_pid "$node")
+  echo "mission.sh: fault at step $step: $action $node (pid $pid)" >&2
+  case "$action" in
+    kill) kill -KILL "$pid" ;;
+    pause) kill -STOP "$pid"; sleep "$secs"; kill -CONT "$pid" ;;
+    restart)
+      kill -KILL "$pid"
+      eval "start ${node}_r$step ${commands[$node]}"
+      ;;
+  esac
+}
+
+progress=()
+[[ ${#faults[@]} -gt 0 ]] && progress=(--progress-every 1)
+start world_node "$bin_dir/world_node" --set "uavs=$uavs" --report "$out/report.json" "${progress[@]}" "${interfaces[@]}" "${world_opts[@]}"
 world_pid=${pids[0]}
 start target_sim_node "$bin_dir/target_sim_node" "${interfaces[@]}"
 for ((i = 0; i < uavs; i++)); do
@@ -91,6 +186,12 @@ for ((i = 0; i < uavs; i++)); do
 done
 where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
 echo "mission.sh: $uavs UAVs, policy $policy ($exec_mode), in $where, logs in $out" >&2
+for f in "${faults[@]}"; do run_fault "$f" 2>>"$out/faults.log" & done
+if [[ ${#netfaults[@]} -gt 0 && $netfault_join == 0 ]]; then
+  ( until grep -q "the mission starts" "$out/world_node.log" 2>/dev/null; do
+      kill -0 "$world_pid" 2>/dev/null || exit 0; sleep 0.01; done
+    touch "$out/.netfault-on" ) &
+fi
 
 status=0
 wait "$world_pid" || status=$?
@@ -108,5 +209,13 @@ if [[ $status -ne 0 ]]; then
   done
   exit "$status"
 fi
+# Let the other nodes finish on their own (a UAV answers repeats of the last inbox for a
+# moment before it leaves).
+for _ in $(seq 50); do
+  alive=0
+  while read -r p; do kill -0 "$p" 2>/dev/null && alive=1; done <"$out/.pids"
+  [[ $alive == 0 ]] && break
+  sleep 0.1
+done
 grep -E "^(mission|missed)" "$out/world_node.log"
 echo "report: $out/report.json"

@@ -14,75 +14,16 @@ use argus_core::{Mission, MissionConfig};
 use argus_runtime::MissionReport;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
+mod common;
+
+use common::{bin, mission_sh, netns_name, read_report, repo, run_dir};
+
 const UAVS: usize = 5;
 const SEED: u64 = 11;
-
-fn repo() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Where cargo put the node binaries of this build: the profile folder above this test's
-/// `deps/`. `cargo test --workspace` builds them (they are other packages of the workspace).
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("the test binary's path");
-    let dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("the test binary lies in <profile>/deps")
-        .to_path_buf();
-    for node in ["world_node", "target_sim_node", "uav_node"] {
-        assert!(
-            dir.join(node).is_file(),
-            "{node} is not built in {}: run the system tests with `cargo test --workspace`, \
-             or `cargo build -p world_node -p target_sim_node -p uav_node` first",
-            dir.display()
-        );
-    }
-    dir
-}
-
-fn bin(name: &str) -> PathBuf {
-    bin_dir().join(name)
-}
-
-fn run_dir(name: &str) -> PathBuf {
-    let dir =
-        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("swarm-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn netns_name(name: &str) -> String {
-    format!("argus-t{}-{name}", std::process::id())
-}
-
-fn read_report(dir: &Path) -> MissionReport {
-    let path = dir.join("report.json");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("no report at {}: {e}", path.display()));
-    serde_json::from_str(&text).expect("the report parses")
-}
-
-/// Runs launch_scripts/mission.sh with `uavs` UAV processes of `policy`, the run folder `dir`
-/// and its own namespace, passing `world_opts` to world_node.
-fn mission_sh(name: &str, dir: &Path, uavs: usize, policy: &str, world_opts: &[&str]) -> Output {
-    Command::new(repo().join("launch_scripts/mission.sh"))
-        .current_dir(repo())
-        .args(["--uavs", &uavs.to_string(), "--policy", policy])
-        .arg("--bin-dir")
-        .arg(bin_dir())
-        .arg("--out")
-        .arg(dir)
-        .args(["--netns", &netns_name(name), "--"])
-        .args(world_opts)
-        .output()
-        .expect("launch_scripts/mission.sh runs")
-}
 
 /// Runs a whole mission with launch_scripts/mission.sh and returns its report.
 fn launch(name: &str, policy: &str, world_opts: &[&str]) -> MissionReport {
@@ -92,7 +33,7 @@ fn launch(name: &str, policy: &str, world_opts: &[&str]) -> MissionReport {
         .into_iter()
         .chain(world_opts.iter().copied())
         .collect();
-    let out = mission_sh(name, &dir, UAVS, policy, &opts);
+    let out = mission_sh(name, &dir, UAVS, policy, &[], &opts);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -386,7 +327,7 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
 fn a_mission_whose_nodes_fail_exits_non_zero_naming_them() {
     let dir = run_dir("fail");
     let policy = "onnx:/nonexistent/policy.onnx";
-    let out = mission_sh("fail", &dir, 2, policy, &["--join-timeout-s", "3"]);
+    let out = mission_sh("fail", &dir, 2, policy, &[], &["--join-timeout-s", "3"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the mission cannot run: {stderr}");
     assert!(
@@ -404,7 +345,7 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
     let dir = run_dir("record");
     let mcap = dir.join("mission.mcap");
     let opts = ["--set", "steps=40", "--record", mcap.to_str().unwrap()];
-    let out = mission_sh("record", &dir, UAVS, "pamts", &opts);
+    let out = mission_sh("record", &dir, UAVS, "pamts", &[], &opts);
     assert!(
         out.status.success(),
         "{}",
@@ -451,7 +392,8 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
         expected.push((format!("/uav_{i}/sensing"), "argus_msgs/msg/Sensing", 41));
         expected.push((format!("/uav_{i}/map_tiles"), "argus_msgs/msg/MapTiles", 41));
         expected.push((format!("/uav_{i}/inbox"), "argus_msgs/msg/Inbox", 41));
-        expected.push((format!("/uav_{i}/action"), "argus_msgs/msg/UavAction", 40));
+        // 40 actions and the acknowledgement of the last inbox.
+        expected.push((format!("/uav_{i}/action"), "argus_msgs/msg/UavAction", 41));
         expected.push((
             format!("/uav_{i}/pose"),
             "geometry_msgs/msg/PoseStamped",
@@ -462,7 +404,12 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
     assert_eq!(topics.len(), expected.len(), "{topics:?}");
     for (topic, schema, n) in &expected {
         assert_eq!(topics[topic]["schema"], *schema, "{topic}");
-        assert_eq!(count(topic), *n, "{topic}");
+        // The per-step topics may hold a few repeats: the world asks again for late answers.
+        if topic.starts_with("/uav_") && !topic.ends_with("/pose") && !topic.ends_with("/map") {
+            assert!(count(topic) >= *n, "{topic}: {} < {n}", count(topic));
+        } else {
+            assert_eq!(count(topic), *n, "{topic}");
+        }
     }
     // One message of every type decoded (and re-encoded to the same bytes) by rosbags from the
     // schemas in the file, which are the interface package's .msg files.

@@ -3,6 +3,9 @@
 uint64 mission_id
 # The UAV whose knowledge this is.
 uint16 from_uav
+# The sender process's incarnation (drawn at its start; a restarted uav_node has a new one).
+# 0 in the deltas the world relays.
+uint64 incarnation
 uint32 step
 # Highest tile version of the sender when the delta was taken.
 uint32 version

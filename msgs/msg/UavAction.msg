@@ -2,5 +2,8 @@
 # (dx, dy) order (see argus_core::Action).
 uint64 mission_id
 uint16 uav
+# The acting process's incarnation (see MapTiles). The action of a step also acknowledges
+# that step's inbox.
+uint64 incarnation
 uint32 step
 uint8 action

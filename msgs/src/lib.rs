@@ -32,6 +32,8 @@ pub struct MapTilesMsg {
     pub mission_id: u64,
     /// Sender.
     pub from_uav: u16,
+    /// The sending process's incarnation (0 in relayed deltas).
+    pub incarnation: u64,
     /// Step.
     pub step: u32,
     /// Sender's highest tile version.
@@ -76,6 +78,8 @@ pub struct UavActionMsg {
     pub mission_id: u64,
     /// The acting UAV.
     pub uav: u16,
+    /// The acting process's incarnation.
+    pub incarnation: u64,
     /// The step whose observation chose the action.
     pub step: u32,
     /// Action index, 0..9.
@@ -335,7 +339,7 @@ impl MapTilesMsg {
     /// Its size on the wire (CDR, with the encapsulation header), in bytes.
     pub fn payload_bytes(&self) -> usize {
         let mut c = CdrSize::new();
-        c.prim(8).prim(2).prim(4).prim(4);
+        c.prim(8).prim(2).prim(8).prim(4).prim(4);
         c.seq(self.tile_ids.len(), 4)
             .seq(self.tile_versions.len(), 4)
             .seq(self.stamps.len(), 2)
@@ -349,6 +353,7 @@ impl MapTilesMsg {
         Self {
             mission_id,
             from_uav: d.from,
+            incarnation: 0,
             step: d.step,
             version: d.version,
             tile_ids: d.tile_ids.clone(),
@@ -628,6 +633,7 @@ mod tests {
         let a = UavActionMsg {
             mission_id: 77,
             uav: 4,
+            incarnation: 1,
             step: 9,
             action: 8,
         };

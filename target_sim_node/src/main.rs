@@ -13,7 +13,7 @@ fn main() -> ExitCode {
         Ok(false) => ExitCode::from(130),
         Err(e) => {
             eprintln!("target_sim_node: {e:#}");
-            ExitCode::FAILURE
+            argus_ros::dds::exit_status(&e)
         }
     }
 }

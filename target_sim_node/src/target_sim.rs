@@ -27,10 +27,11 @@ pub struct TargetSimArgs {
 pub fn run(args: TargetSimArgs) -> Result<bool> {
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
+        let watchdog = dds::DdsWatchdog::start();
         let (mut node, spinner) = dds::node(&context, "/", "target_sim_node")?;
         let mission::Joined {
             mission_id, config, ..
-        } = mission::join(&mut node, args.join.join_timeout()).await?;
+        } = mission::join(&mut node, args.join.join_timeout(), &watchdog).await?;
         tracing::info!(mission_id, targets = config.targets, "joined the mission");
         let mut sim = TargetSimRuntime::new(&config, mission_id);
         let states: Publisher<TargetStatesMsg> = dds::publisher::<TargetStatesMsg>(&mut node, names::TARGET_STATES, &qos::target_states())?;
@@ -68,6 +69,7 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
                 _ = tokio::time::sleep(idle) => {
                     break Err(anyhow!("nothing from world_node for {} s", idle.as_secs()));
                 }
+                _ = watchdog.lost() => break Err(watchdog.error()),
                 _ = &mut shutdown => break Ok(false),
             }
         };

@@ -21,7 +21,7 @@ fn main() -> ExitCode {
         Ok(UavOutcome::Interrupted) => ExitCode::from(130),
         Err(e) => {
             eprintln!("uav_node: {e:#}");
-            ExitCode::FAILURE
+            argus_ros::dds::exit_status(&e)
         }
     }
 }

@@ -54,19 +54,28 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
     let id = args.id;
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
+        let watchdog = dds::DdsWatchdog::start();
         let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node")?;
         let mission::Joined {
             mission_id,
             config,
             viz_every,
-        } = mission::join(&mut node, args.join.join_timeout()).await?;
+        } = mission::join(&mut node, args.join.join_timeout(), &watchdog).await?;
         if u32::from(id) >= config.uavs {
             bail!("--id = {id}: must be below the mission's number of UAVs ({})", config.uavs);
         }
         policy.check(&config)?;
         tracing::info!(mission_id, id, policy = %args.policy, "joined the mission");
         let steps = config.steps;
-        let mut uav = UavRuntime::new(config.clone(), mission_id, id, policy.build(&config, id));
+        let incarnation = argus_ros::mission::fresh_id();
+        tracing::info!(incarnation, "this process's incarnation");
+        let mut uav = UavRuntime::new(
+            config.clone(),
+            mission_id,
+            id,
+            incarnation,
+            policy.build(&config, id),
+        );
         let step_qos = qos::per_step();
         let sensing: Subscription<SensingMsg> = dds::subscription::<SensingMsg>(&mut node, &names::sensing(id), &step_qos)?;
         let inbox: Subscription<InboxMsg> = dds::subscription::<InboxMsg>(&mut node, &names::inbox(id), &step_qos)?;
@@ -78,7 +87,15 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         let idle = args.join.idle_timeout();
         let shutdown = dds::shutdown_signal();
         tokio::pin!(shutdown);
+        // After the last inbox: answer repeats of it (the world resends until it has every
+        // acknowledgement) for this long, then leave.
+        let mut finished: Option<tokio::time::Instant> = None;
+        let linger = std::time::Duration::from_millis(1000);
         let outcome = loop {
+            let until_idle = match finished {
+                Some(at) => at + linger,
+                None => tokio::time::Instant::now() + idle,
+            };
             tokio::select! {
                 r = sensing_in.next() => match r {
                     Some(Ok((msg, _))) => match uav.on_sensing(msg) {
@@ -96,9 +113,12 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                     Some(Ok((msg, _))) => {
                         let step = msg.step;
                         match uav.on_inbox(msg) {
-                            // The last step takes no action.
-                            Ok(_) if step >= steps => {
-                                break Ok(UavOutcome::Completed(uav.counters().clone()));
+                            // The last step takes no action; the answer acknowledges the inbox.
+                            Ok(out) if step >= steps => {
+                                if let Err(e) = action.publish(out) {
+                                    tracing::warn!("cannot acknowledge the last inbox: {e:?}");
+                                }
+                                finished.get_or_insert_with(tokio::time::Instant::now);
                             }
                             Ok(out) => {
                                 if let Err(e) = action.publish(out) {
@@ -117,10 +137,14 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                     Some(Err(e)) => tracing::warn!("refused an undecodable inbox: {e:?}"),
                     None => break Err(anyhow!("the inbox topic closed")),
                 },
-                _ = tokio::time::sleep(idle) => {
+                _ = tokio::time::sleep_until(until_idle) => {
+                    if finished.is_some() {
+                        break Ok(UavOutcome::Completed(uav.counters().clone()));
+                    }
                     let step = uav.agent().step();
                     break Err(anyhow!("nothing from world_node for {} s (at step {step})", idle.as_secs()));
                 }
+                _ = watchdog.lost() => break Err(watchdog.error()),
                 _ = &mut shutdown => break Ok(UavOutcome::Interrupted),
             }
         };

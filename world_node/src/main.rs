@@ -28,7 +28,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("world_node: {e:#}");
-            ExitCode::FAILURE
+            argus_ros::dds::exit_status(&e)
         }
     }
 }

@@ -14,7 +14,7 @@ use argus_msgs::{
 use argus_record::Recorder;
 use argus_ros::dds::{self, names, qos, NetworkArgs};
 use argus_ros::viz::{self, Trails};
-use argus_runtime::{drive, Incoming, MissionReport, Pace, WorldLink, WorldRuntime};
+use argus_runtime::{drive_observed, Incoming, MissionReport, Pace, WorldLink, WorldRuntime};
 use clap::Parser;
 use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};
 use ros2_client::{Node, Publisher, Subscription};
@@ -52,6 +52,9 @@ pub struct WorldArgs {
     /// `/uav_N/map`) every this many steps; 0: none. They never hold up the lockstep.
     #[arg(long, default_value_t = 1)]
     pub viz_every: u32,
+    /// Log the step and running eta every this many steps (`progress step=N`); 0: never.
+    #[arg(long, default_value_t = 50)]
+    pub progress_every: u32,
     /// Record every topic of the mission (CDR with the `.msg` schemas) into this MCAP file.
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<PathBuf>,
@@ -92,9 +95,10 @@ pub enum WorldOutcome {
 pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
     let config = args.scenario.load()?;
     let pace = args.pace()?;
-    let mission_id = args.mission_id.unwrap_or_else(clock_mission_id);
+    let mission_id = args.mission_id.unwrap_or_else(argus_ros::mission::fresh_id);
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
+        let watchdog = dds::DdsWatchdog::start();
         let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
         let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
         let world = Endpoints::new(&mut node, config.uavs as u16, recorder.is_some())?;
@@ -112,9 +116,10 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
             steps = config.steps,
             "mission published"
         );
-        world
-            .wait_for_peers(&node, Duration::from_secs(args.join_timeout_s))
-            .await?;
+        tokio::select! {
+            r = world.wait_for_peers(&node, Duration::from_secs(args.join_timeout_s)) => r?,
+            _ = watchdog.lost() => return Err(watchdog.error()),
+        }
         tracing::info!("every node joined; the mission starts");
         let mut runtime = WorldRuntime::new(config, mission_id)?.with_external_targets();
         let mut link = DdsLink {
@@ -123,15 +128,24 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
             viz_every: args.viz_every,
             trails: Trails::default(),
             recorder,
+            flushed: Instant::now(),
         };
+        let mut step_us = Vec::new();
+        let mut checkpoint = Checkpoint::new(args.report.as_deref());
         let outcome = tokio::select! {
-            r = drive(&mut runtime, &mut link, pace) => Some(r),
+            r = drive_observed(&mut runtime, &mut link, pace, |w, us| {
+                step_us.push(us);
+                let step = w.step();
+                if args.progress_every > 0 && step.is_multiple_of(args.progress_every) {
+                    tracing::info!(step, eta = w.metrics_msg().eta, "progress");
+                }
+                checkpoint.maybe_write(w, &step_us);
+            }) => Some(r.map_err(anyhow::Error::from)),
+            _ = watchdog.lost() => Some(Err(watchdog.error())),
             _ = dds::shutdown_signal() => None,
         };
         let mut report = runtime.report();
-        if let Some(Ok(step_us)) = &outcome {
-            report.step_us.clone_from(step_us);
-        }
+        report.step_us = step_us;
         if let Some(path) = &args.report {
             write_report(&report, path)?;
         }
@@ -148,24 +162,50 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         dds::close(node, spinner, context).await;
         match outcome {
             Some(Ok(_)) => Ok(WorldOutcome::Completed(report)),
-            Some(Err(e)) => Err(e.into()),
+            Some(Err(e)) => Err(e),
             None => Ok(WorldOutcome::Interrupted(report)),
         }
     })
 }
 
+/// Writes `report` as JSON to `path` atomically (a temporary file renamed over it), so that
+/// a crash leaves the previous whole report, never half of one.
 fn write_report(report: &MissionReport, path: &std::path::Path) -> Result<()> {
     let json = serde_json::to_string(report).context("cannot serialize the report")?;
-    std::fs::write(path, json).with_context(|| format!("cannot write {}", path.display()))
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, json).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// A mission id from the clock and the process id: a restarted world gets a new one, so the
-/// old mission's messages are refused as foreign.
-fn clock_mission_id() -> u64 {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64);
-    nanos ^ (u64::from(std::process::id()) << 40)
+/// The report written as the mission goes: at most every [`Checkpoint::EVERY`], marked
+/// incomplete, its metrics over the steps run; a crashed world leaves the last one.
+struct Checkpoint<'a> {
+    path: Option<&'a std::path::Path>,
+    last: Instant,
+}
+
+impl<'a> Checkpoint<'a> {
+    const EVERY: Duration = Duration::from_millis(500);
+
+    fn new(path: Option<&'a std::path::Path>) -> Self {
+        Self {
+            path,
+            last: Instant::now(),
+        }
+    }
+
+    fn maybe_write(&mut self, world: &WorldRuntime, step_us: &[u64]) {
+        let Some(path) = self.path else { return };
+        if self.last.elapsed() < Self::EVERY {
+            return;
+        }
+        let mut report = world.report();
+        report.step_us = step_us.to_vec();
+        if let Err(e) = write_report(&report, path) {
+            tracing::warn!("cannot checkpoint the report: {e:#}");
+        }
+        self.last = Instant::now();
+    }
 }
 
 /// The world's publishers and subscriptions.
@@ -355,6 +395,8 @@ struct DdsLink<'a> {
     viz_every: u32,
     trails: Trails,
     recorder: Option<Recorder>,
+    /// When the recording was last written out (every [`Checkpoint::EVERY`]).
+    flushed: Instant,
 }
 
 impl DdsLink<'_> {
@@ -404,6 +446,15 @@ impl WorldLink for DdsLink<'_> {
     }
 
     fn observe(&mut self, world: &WorldRuntime) {
+        if self.flushed.elapsed() >= Checkpoint::EVERY {
+            if let Some(r) = &mut self.recorder {
+                if let Err(e) = r.flush() {
+                    tracing::warn!("recording stopped: {e:#}");
+                    self.recorder = None;
+                }
+            }
+            self.flushed = Instant::now();
+        }
         if self.viz_every == 0 {
             return;
         }

@@ -1,8 +1,12 @@
 //! The radio, played by the world: it mirrors every UAV's published maps and hands each
 //! receiver exactly the tiles it has not yet received from each in-range peer.
 //!
-//! A receiver's maps only grow, so the tiles it already got from a peer are already dominated;
-//! sending the rest makes every merge equal the spec's full-map merge at delta bandwidth.
+//! A receiver's maps only grow, so the tiles it has acknowledged from a peer are already
+//! dominated; sending the rest makes every merge equal the spec's full-map merge at delta
+//! bandwidth. What was sent counts only once the receiver acknowledges it
+//! ([`Relay::acknowledge`]): a lost or unanswered delivery is sent again, and merging by max
+//! makes the repeat harmless. A receiver that restarted with empty maps is forgotten
+//! ([`Relay::forget_receiver`]) and gets everything its peers hold.
 
 use crate::geometry::Grid;
 use crate::maps::{check_delta, DeltaError, MapDelta, SightingTable, TileLayout, TILE_CELLS};
@@ -26,8 +30,12 @@ pub struct Relay {
     uavs: usize,
     targets: usize,
     mirrors: Vec<Mirror>,
-    /// `delivered[receiver * uavs + sender]`: highest sender tile version delivered.
-    delivered: Vec<u32>,
+    /// `acked[receiver * uavs + sender]`: highest sender tile version the receiver has
+    /// acknowledged.
+    acked: Vec<u32>,
+    /// `pending[receiver * uavs + sender]`: highest sender tile version sent, not yet
+    /// acknowledged.
+    pending: Vec<u32>,
     tiles_relayed: u64,
 }
 
@@ -49,7 +57,8 @@ impl Relay {
             uavs,
             targets,
             mirrors: vec![mirror; uavs],
-            delivered: vec![0; uavs * uavs],
+            acked: vec![0; uavs * uavs],
+            pending: vec![0; uavs * uavs],
             tiles_relayed: 0,
         }
     }
@@ -88,17 +97,18 @@ impl Relay {
         }
     }
 
-    /// Writes into `out` what `receiver` has not yet received of `sender`'s mirror, and
-    /// records it as delivered. The caller decides who is in range.
+    /// Writes into `out` what `receiver` has not yet acknowledged of `sender`'s mirror; it
+    /// counts as received once [`Self::acknowledge`]d. The caller decides who is in range.
     pub fn deliver(&mut self, receiver: usize, sender: usize, out: &mut MapDelta) {
         out.clear();
         let m = &self.mirrors[sender];
-        let done = &mut self.delivered[receiver * self.uavs + sender];
+        let k = receiver * self.uavs + sender;
+        let done = self.acked[k];
         out.from = sender as u16;
         out.step = m.step;
         out.version = m.version;
         for (id, &v) in m.tile_version.iter().enumerate() {
-            if v > *done {
+            if v > done {
                 out.tile_ids.push(id as u32);
                 out.tile_versions.push(v);
                 out.stamps
@@ -107,10 +117,25 @@ impl Relay {
         }
         self.tiles_relayed += out.tile_ids.len() as u64;
         m.uavs
-            .for_each_changed(*done, m.step, |s| out.uav_sightings.push(s));
+            .for_each_changed(done, m.step, |s| out.uav_sightings.push(s));
         m.targets
-            .for_each_changed(*done, m.step, |s| out.target_sightings.push(s));
-        *done = (*done).max(m.version);
+            .for_each_changed(done, m.step, |s| out.target_sightings.push(s));
+        self.pending[k] = self.pending[k].max(m.version);
+    }
+
+    /// `receiver` has merged everything delivered to it so far.
+    pub fn acknowledge(&mut self, receiver: usize) {
+        let row = receiver * self.uavs..(receiver + 1) * self.uavs;
+        for (a, &p) in self.acked[row.clone()].iter_mut().zip(&self.pending[row]) {
+            *a = (*a).max(p);
+        }
+    }
+
+    /// `receiver` lost its maps (a restarted process): everything is to be sent again.
+    pub fn forget_receiver(&mut self, receiver: usize) {
+        let row = receiver * self.uavs..(receiver + 1) * self.uavs;
+        self.acked[row.clone()].fill(0);
+        self.pending[row].fill(0);
     }
 
     /// Tiles handed to receivers so far.

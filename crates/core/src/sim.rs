@@ -125,6 +125,7 @@ impl Mission {
                     self.agents[r].merge_trusted(&self.delta);
                 }
             }
+            self.relay.acknowledge(r);
         }
     }
 

@@ -226,10 +226,17 @@ fn the_relay_refuses_foreign_and_future_deltas() {
     foreign.from = UAVS as u16;
     assert!(relay.accept(&foreign, 3).is_err(), "unknown sender");
     relay.accept(&d, 3).unwrap();
-    // Receiver 0 gets sender 1's tiles once, then nothing new.
+    // Receiver 0 gets sender 1's tiles until it acknowledges them, then nothing new.
     let mut out = MapDelta::default();
     relay.deliver(0, 1, &mut out);
     assert_eq!(out.tile_ids, d.tile_ids);
     relay.deliver(0, 1, &mut out);
-    assert!(out.tile_ids.is_empty(), "already delivered");
+    assert_eq!(out.tile_ids, d.tile_ids, "not acknowledged: sent again");
+    relay.acknowledge(0);
+    relay.deliver(0, 1, &mut out);
+    assert!(out.tile_ids.is_empty(), "already acknowledged");
+    // A receiver that lost its maps gets everything again.
+    relay.forget_receiver(0);
+    relay.deliver(0, 1, &mut out);
+    assert_eq!(out.tile_ids, d.tile_ids, "forgotten: everything again");
 }

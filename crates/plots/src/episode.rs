@@ -325,7 +325,7 @@ pub fn frames_from_recording(path: &Path, focus: usize) -> Result<(MissionConfig
     }
     // The replayed UAV's policy never acts on the world; its maps are all that is read.
     let policy = argus_policies::PolicySpec::RandomIid.build(&cfg, focus as u16);
-    let mut uav = UavRuntime::new(cfg.clone(), spec.mission_id, focus as u16, policy);
+    let mut uav = UavRuntime::new(cfg.clone(), spec.mission_id, focus as u16, 1, policy);
     let mut frames = Vec::new();
     for t in 0..=steps {
         let row: Option<Vec<&SensingMsg>> = sensing.iter().map(|s| s[t].as_ref()).collect();

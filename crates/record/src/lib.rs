@@ -80,6 +80,14 @@ impl Recorder {
         Ok(())
     }
 
+    /// Ends the current chunk and writes it out, so that a crash from here on leaves a file
+    /// whose every message so far is readable (see [`Recording::open`]).
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer
+            .flush()
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+
     /// Writes the summary and closes the file; returns the messages written.
     pub fn finish(mut self) -> Result<u64> {
         self.writer
@@ -96,7 +104,8 @@ pub struct Recording {
 }
 
 impl Recording {
-    /// Reads `path`.
+    /// Reads `path`. A recording cut short (its writer crashed) is read up to its last whole
+    /// chunk.
     pub fn open(path: &Path) -> Result<Self> {
         let bytes =
             std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -106,9 +115,28 @@ impl Recording {
         })
     }
 
-    fn messages(&self) -> Result<mcap::MessageStream<'_>> {
-        mcap::MessageStream::new(&self.bytes)
-            .with_context(|| format!("{} is not an MCAP file", self.path.display()))
+    /// The messages, up to the end of the file or of its last whole chunk: an unfinished
+    /// file (no summary, a cut chunk) ends there, with a warning.
+    fn messages(&self) -> Result<impl Iterator<Item = Result<mcap::Message<'_>>> + '_> {
+        let stream = mcap::MessageStream::new_with_options(
+            &self.bytes,
+            mcap::read::Options::IgnoreEndMagic.into(),
+        )
+        .with_context(|| format!("{} is not an MCAP file", self.path.display()))?;
+        let path = self.path.clone();
+        let mut ended = false;
+        Ok(stream.map_while(move |m| match m {
+            Ok(m) => Some(Ok(m)),
+            Err(e) if !ended => {
+                ended = true;
+                tracing::warn!(
+                    "{} ends early ({e}): read up to its last whole chunk",
+                    path.display()
+                );
+                None
+            }
+            Err(_) => None,
+        }))
     }
 
     /// Every topic with its schema name and message count, sorted by topic.

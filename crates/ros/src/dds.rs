@@ -51,13 +51,109 @@ fn domain_id_from(value: Option<&str>) -> Result<u16> {
 }
 
 /// A ROS 2 context on the chosen interfaces and the `ROS_DOMAIN_ID` domain.
+///
+/// RustDDS 0.15 ends its event-loop and discovery threads on any poll error, EINTR included,
+/// and a signal handler that runs on one of them makes its poll return EINTR. So the signals
+/// the nodes handle (SIGINT, SIGTERM) are blocked while the participant starts its threads,
+/// which inherit the mask, and unblocked again on the calling thread, where they are then
+/// delivered. A stop and continue (SIGSTOP/SIGCONT) still interrupts those polls: see
+/// [`DdsWatchdog`].
 pub fn context(net: &NetworkArgs) -> Result<Context> {
     let domain = domain_id()?;
-    let participant = DomainParticipantBuilder::new(domain)
-        .with_only_networks(net.addresses())
-        .build()
-        .with_context(|| format!("cannot create a DDS participant in domain {domain}"))?;
+    let participant = with_handled_signals_blocked(|| {
+        DomainParticipantBuilder::new(domain)
+            .with_only_networks(net.addresses())
+            .build()
+    })
+    .with_context(|| format!("cannot create a DDS participant in domain {domain}"))?;
     Context::from_domain_participant(participant).context("cannot create a ROS 2 context")
+}
+
+/// Runs `f` with SIGINT, SIGTERM and SIGCONT blocked on this thread (threads it starts keep
+/// them blocked), then restores the mask.
+fn with_handled_signals_blocked<T>(f: impl FnOnce() -> T) -> T {
+    // SAFETY: plain sigset manipulation on local values and this thread's mask.
+    unsafe {
+        let mut set: libc::sigset_t = std::mem::zeroed();
+        let mut old: libc::sigset_t = std::mem::zeroed();
+        libc::sigemptyset(&mut set);
+        for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGCONT] {
+            libc::sigaddset(&mut set, sig);
+        }
+        libc::pthread_sigmask(libc::SIG_BLOCK, &set, &mut old);
+        let out = f();
+        libc::pthread_sigmask(libc::SIG_SETMASK, &old, std::ptr::null_mut());
+        out
+    }
+}
+
+/// Exit status of a node whose DDS threads ended (see [`DdsWatchdog`]): EX_TEMPFAIL, "run me
+/// again". `launch_scripts/mission.sh` restarts such a node into the running mission.
+pub const EXIT_DDS_LOST: u8 = 75;
+
+/// Watches this process's RustDDS threads ("RustDDS Participant N event loop" and "RustDDS
+/// discovery thread"). They end when a poll is interrupted (after SIGSTOP/SIGCONT: a Ctrl-Z, a
+/// debugger attach, a paused VM), and a participant without them neither sends nor receives
+/// and is dropped by its peers when its lease runs out. A node that sees them gone exits with
+/// [`EXIT_DDS_LOST`] (crash-only: its restart rejoins the mission).
+pub struct DdsWatchdog {
+    threads: usize,
+}
+
+impl DdsWatchdog {
+    /// Counts the RustDDS threads running now (after the participant started).
+    pub fn start() -> Self {
+        Self {
+            threads: rustdds_threads(),
+        }
+    }
+
+    /// Resolves once fewer RustDDS threads run than at [`DdsWatchdog::start`].
+    pub async fn lost(&self) {
+        if self.threads == 0 {
+            return std::future::pending().await;
+        }
+        loop {
+            tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+            if rustdds_threads() < self.threads {
+                return;
+            }
+        }
+    }
+
+    /// The error a node exits with when [`DdsWatchdog::lost`] resolved.
+    pub fn error(&self) -> anyhow::Error {
+        DdsLost.into()
+    }
+}
+
+/// A node's DDS threads ended: the error behind [`EXIT_DDS_LOST`].
+#[derive(Debug, Clone, Copy, thiserror::Error)]
+#[error(
+    "the DDS threads of this process ended (RustDDS 0.15 stops them when a poll is \
+     interrupted, e.g. after SIGSTOP/SIGCONT); exiting with status 75 so that it is \
+     restarted into the mission"
+)]
+pub struct DdsLost;
+
+/// The exit status for a node's error: [`EXIT_DDS_LOST`] when its DDS threads ended, else 1.
+pub fn exit_status(e: &anyhow::Error) -> std::process::ExitCode {
+    if e.chain().any(|c| c.is::<DdsLost>()) {
+        std::process::ExitCode::from(EXIT_DDS_LOST)
+    } else {
+        std::process::ExitCode::FAILURE
+    }
+}
+
+/// How many threads of this process bear a RustDDS name (`/proc/self/task/*/comm`).
+fn rustdds_threads() -> usize {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0;
+    };
+    tasks
+        .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+        .filter(|name| name.starts_with("RustDDS"))
+        .count()
 }
 
 /// A node's spinner task (graph events, parameter services).
@@ -92,12 +188,14 @@ pub async fn close(node: Node, spinner: Spinner, context: Context) {
 pub mod qos {
     use super::*;
 
-    /// Per-step protocol messages (sensing, inbox, tiles, actions): reliable, and
-    /// transient-local so that nothing written before a peer matched is lost; the depth covers
-    /// a burst of steps.
+    /// Per-step protocol messages (sensing, inbox, tiles, actions): best-effort, volatile.
+    /// What is lost is recovered by the protocol itself: the world asks again for what it
+    /// has not received, and every answer is idempotent (`argus_runtime`'s resend). Reliable
+    /// delivery would hold every later sample behind a lost one until the writer's next
+    /// heartbeat (10% loss made steps 580x slower). The depth covers a burst of steps.
     pub fn per_step() -> QosProfile {
         QosProfile::publisher_default()
-            .durability(Durability::TransientLocal)
+            .reliability_best_effort()
             .history(History::KeepLast { depth: 32 })
     }
 

@@ -45,7 +45,12 @@ pub struct Joined {
 
 /// Waits for the world's mission spec (transient-local, so it arrives even if the world
 /// published it before this node started). Invalid specs are refused, logged, and waited past.
-pub async fn join(node: &mut Node, timeout: Duration) -> Result<Joined> {
+/// Gives up, with [`dds::DdsWatchdog::error`], if this process's DDS threads end meanwhile.
+pub async fn join(
+    node: &mut Node,
+    timeout: Duration,
+    watchdog: &dds::DdsWatchdog,
+) -> Result<Joined> {
     let sub = dds::subscription::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
     let mut specs = std::pin::pin!(sub.async_stream());
     let wait = async {
@@ -65,9 +70,16 @@ pub async fn join(node: &mut Node, timeout: Duration) -> Result<Joined> {
         }
         None
     };
+    let wait = async {
+        tokio::select! {
+            r = wait => Ok(r),
+            _ = watchdog.lost() => Err(watchdog.error()),
+        }
+    };
     match tokio::time::timeout(timeout, wait).await {
-        Ok(Some(joined)) => Ok(joined),
-        Ok(None) => bail!("the mission topic {} closed", names::MISSION),
+        Ok(Err(lost)) => Err(lost),
+        Ok(Ok(Some(joined))) => Ok(joined),
+        Ok(Ok(None)) => bail!("the mission topic {} closed", names::MISSION),
         Err(_) => bail!(
             "no mission on {} within {} s: is world_node running in this network namespace \
              and ROS_DOMAIN_ID?",
@@ -80,4 +92,13 @@ pub async fn join(node: &mut Node, timeout: Duration) -> Result<Joined> {
 /// The metrics subscription (the world's clock, for nodes that follow it).
 pub fn metrics(node: &mut Node) -> Result<Subscription<MissionMetricsMsg>> {
     dds::subscription::<MissionMetricsMsg>(node, names::METRICS, &qos::metrics())
+}
+
+/// A fresh 64-bit id from the clock and the process id: a mission id, or a process's
+/// incarnation, that a restarted process does not repeat.
+pub fn fresh_id() -> u64 {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    nanos ^ (u64::from(std::process::id()) << 40)
 }

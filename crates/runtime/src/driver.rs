@@ -46,11 +46,67 @@ pub enum Pace {
         /// The longest a phase waits.
         deadline: Duration,
     },
-    /// One step every `period`; whatever has not arrived by the step's end is missed.
+    /// One step every `period`: the tiles phase has the first half of it, the actions phase
+    /// the rest, whatever any UAV does; what has not arrived by a phase's end is missed.
     RealTime {
         /// The step period.
         period: Duration,
     },
+}
+
+/// How long the first step's tiles phase waits for every UAV, whatever the pace: a UAV that
+/// has just joined may not yet have matched the world's writers (discovery completes on each
+/// side on its own), and the world asks again until it answers.
+pub const FIRST_CONTACT: Duration = Duration::from_secs(10);
+
+impl Pace {
+    /// When the tiles phase of a step that started at `start` ends.
+    fn tiles_until(self, start: Instant, step: u32) -> Instant {
+        let until = match self {
+            Pace::Lockstep { deadline } => Instant::now() + deadline,
+            Pace::RealTime { period } => start + period / 2,
+        };
+        if step == 0 {
+            until.max(start + FIRST_CONTACT)
+        } else {
+            until
+        }
+    }
+
+    /// When the actions phase of a step that started at `start` ends, its tiles phase having
+    /// ended at `tiles_end` (in real time, it has at least half a period).
+    fn actions_until(self, start: Instant, tiles_end: Instant) -> Instant {
+        match self {
+            Pace::Lockstep { deadline } => Instant::now() + deadline,
+            Pace::RealTime { period } => (start + period).max(tiles_end + period / 2),
+        }
+    }
+}
+
+/// When to send a phase's requests again to the UAVs that have not answered: the per-step
+/// topics are best-effort, so a lost sensing, tiles, inbox or action is recovered by the
+/// world asking again (the UAVs answer a repeat with their first answer). The first repeat
+/// waits four times the usual time a phase takes (at least [`Resend::MIN`]), each further
+/// one twice as long as the one before.
+#[derive(Clone, Copy, Debug)]
+struct Resend {
+    /// Smoothed time a phase took to complete when nothing was lost, in seconds.
+    typical: f64,
+}
+
+impl Resend {
+    const MIN: Duration = Duration::from_millis(5);
+    const MAX: Duration = Duration::from_millis(100);
+
+    fn first(&self) -> Duration {
+        Duration::from_secs_f64(4.0 * self.typical).clamp(Self::MIN, Self::MAX)
+    }
+
+    fn learn(&mut self, took: Duration, resent: bool) {
+        if !resent {
+            self.typical = 0.8 * self.typical + 0.2 * took.as_secs_f64();
+        }
+    }
 }
 
 /// Why a mission could not run to its end.
@@ -67,45 +123,95 @@ pub enum MissionError {
 /// Runs the mission to its end over `link`: at each step the sensing, the tiles (phase 2),
 /// the relayed inboxes, the actions (phase 4), then the world advances and the figures are
 /// published. At the last step the UAVs still sense and exchange tiles, as in the in-process
-/// simulator. Refused messages are counted by the runtime and change nothing. Returns each
-/// step's wall time (sensing sent to world advanced) in microseconds.
+/// simulator, and their final answer only acknowledges the last inbox. Requests not answered
+/// in time are sent again (see [`Resend`]). Refused messages are counted by the runtime and
+/// change nothing. Returns each step's wall time (sensing sent to world advanced) in
+/// microseconds.
 pub async fn drive(
     world: &mut WorldRuntime,
     link: &mut impl WorldLink,
     pace: Pace,
 ) -> Result<Vec<u64>, MissionError> {
+    let mut step_us = Vec::new();
+    drive_observed(world, link, pace, |_, us| step_us.push(us)).await?;
+    Ok(step_us)
+}
+
+/// [`drive`], calling `stepped(world, microseconds)` after every step (for a report written
+/// as the mission goes).
+pub async fn drive_observed(
+    world: &mut WorldRuntime,
+    link: &mut impl WorldLink,
+    pace: Pace,
+    mut stepped: impl FnMut(&WorldRuntime, u64),
+) -> Result<(), MissionError> {
     link.send_metrics(world.metrics_msg());
     link.observe(world);
-    let mut step_us = Vec::with_capacity(world.config().steps as usize);
+    let mut resend = Resend { typical: 0.001 };
     loop {
         let start = Instant::now();
-        let phase_until = |now: Instant| match pace {
-            Pace::Lockstep { deadline } => now + deadline,
-            Pace::RealTime { period } => start + period,
-        };
-        for s in world.sensing() {
-            link.send_sensing(s);
+        let sensing = world.sensing();
+        for s in &sensing {
+            link.send_sensing(s.clone());
         }
-        collect(world, link, phase_until(Instant::now()), |w| {
-            w.all_tiles_in()
-        })
+        collect(
+            world,
+            link,
+            pace.tiles_until(start, world.step()),
+            &mut resend,
+            |w| w.all_tiles_in(),
+            |w, link| {
+                for i in w.tiles_missing() {
+                    link.send_sensing(sensing[i as usize].clone());
+                }
+            },
+        )
         .await;
-        for r in 0..world.config().uavs as u16 {
-            let inbox = world.relay_for(r);
-            link.send_inbox(inbox);
+        let tiles_end = Instant::now();
+        let inboxes: Vec<InboxMsg> = (0..world.config().uavs as u16)
+            .map(|r| world.relay_for(r))
+            .collect();
+        for inbox in &inboxes {
+            link.send_inbox(inbox.clone());
         }
+        let resend_inboxes = |w: &WorldRuntime, link: &mut _| {
+            for i in w.actions_missing() {
+                WorldLink::send_inbox(link, inboxes[i as usize].clone());
+            }
+        };
+        let until = pace.actions_until(start, tiles_end);
         if world.is_done() {
-            return Ok(step_us);
+            // The UAVs acknowledge the last inbox, so that none is left without it.
+            collect(
+                world,
+                link,
+                until,
+                &mut resend,
+                |w| w.all_actions_in(),
+                resend_inboxes,
+            )
+            .await;
+            return Ok(());
         }
-        collect(world, link, phase_until(Instant::now()), |w| {
-            w.all_actions_in() && w.targets_ready()
-        })
+        collect(
+            world,
+            link,
+            until,
+            &mut resend,
+            |w| w.all_actions_in() && w.targets_ready(),
+            resend_inboxes,
+        )
         .await;
         if !world.targets_ready() {
             // The UAVs have answered or timed out; give the target simulation its own deadline.
-            collect(world, link, phase_until(Instant::now()), |w| {
-                w.targets_ready()
-            })
+            collect(
+                world,
+                link,
+                pace.actions_until(start, tiles_end),
+                &mut resend,
+                |w| w.targets_ready(),
+                |_, _| {},
+            )
             .await;
         }
         if !world.advance() {
@@ -113,15 +219,11 @@ pub async fn drive(
                 step: world.step() + 1,
             });
         }
-        step_us.push(start.elapsed().as_micros() as u64);
-        let figures = world.metrics_msg();
-        if figures.step.is_multiple_of(50) {
-            tracing::info!(step = figures.step, eta = figures.eta, "progress");
-        }
-        link.send_metrics(figures);
+        stepped(world, start.elapsed().as_micros() as u64);
+        link.send_metrics(world.metrics_msg());
         link.observe(world);
         if let Pace::RealTime { period } = pace {
-            let end = start + period;
+            let end = (start + period).max(tiles_end + period / 2);
             while let Some(msg) = link.recv(end).await {
                 take(world, msg);
             }
@@ -129,17 +231,34 @@ pub async fn drive(
     }
 }
 
-async fn collect(
+/// Takes messages until `done` or `until`, calling `again` to repeat the requests not yet
+/// answered whenever a resend is due.
+async fn collect<L: WorldLink>(
     world: &mut WorldRuntime,
-    link: &mut impl WorldLink,
+    link: &mut L,
     until: Instant,
+    resend: &mut Resend,
     done: impl Fn(&WorldRuntime) -> bool,
+    again: impl Fn(&WorldRuntime, &mut L),
 ) {
+    let began = Instant::now();
+    let mut wait = resend.first();
+    let mut next = began + wait;
+    let mut resent = false;
     while !done(world) {
-        match link.recv(until).await {
+        match link.recv(next.min(until)).await {
             Some(msg) => take(world, msg),
-            None => return,
+            None if Instant::now() >= until => break,
+            None => {
+                again(world, link);
+                resent = true;
+                wait = (wait * 2).min(Resend::MAX);
+                next = Instant::now() + wait;
+            }
         }
+    }
+    if done(world) {
+        resend.learn(began.elapsed(), resent);
     }
 }
 

@@ -15,9 +15,11 @@
 //! exactly.
 
 mod driver;
+mod replay;
 mod targets;
 
-pub use driver::{drive, Incoming, MissionError, Pace, WorldLink};
+pub use driver::{drive, drive_observed, Incoming, MissionError, Pace, WorldLink};
+pub use replay::replay;
 pub use targets::TargetSimRuntime;
 
 use argus_core::geometry::Footprint;
@@ -42,19 +44,56 @@ pub const TARGET_LOOKAHEAD: u32 = 64;
 pub struct Counters {
     /// Messages of another mission.
     pub foreign: u64,
-    /// Messages of a step other than the current one.
+    /// Messages of a step other than the current one (and not [`Counters::late`]).
     pub stale: u64,
+    /// Answers of a UAV that arrived after the world had moved past their step (a slow
+    /// answer, or a repeat of one that was resent): dropped.
+    #[serde(default)]
+    pub late: u64,
     /// Messages that failed any other check.
     pub malformed: u64,
+    /// Repeats of a message already taken this step (resent, or duplicated by the network):
+    /// ignored.
+    #[serde(default)]
+    pub duplicate: u64,
+    /// Messages of a second live process claiming a UAV id that is taken (its first process
+    /// not known dead), or of an incarnation that was replaced.
+    #[serde(default)]
+    pub impostor: u64,
     /// Per UAV: steps at which its action was missing when the world advanced.
     pub missed_actions: Vec<u64>,
     /// Per UAV: steps at which its map tiles were missing when the world relayed.
     pub missed_tiles: Vec<u64>,
+    /// Per UAV: how often a new incarnation (a restarted uav_node) took over its id.
+    #[serde(default)]
+    pub rejoins: Vec<u64>,
+}
+
+/// The error for a message of `uav` from `incarnation` while `known` holds its id.
+fn impostor(uav: u16, incarnation: u64, known: u64) -> WireError {
+    WireError::Field {
+        field: "incarnation",
+        value: format!("{incarnation} for UAV {uav}"),
+        allowed: format!("{known}, the live process of that UAV"),
+    }
 }
 
 impl Counters {
+    /// [`Counters::refused`] for a UAV's answer sent at step `sent_at`, taken at `now`: a
+    /// step error for a past step is late, not stale.
+    fn refused_at(&mut self, e: &WireError, sent_at: u32, now: u32) {
+        match e {
+            WireError::Field { field: "step", .. } if sent_at < now => self.late += 1,
+            _ => self.refused(e),
+        }
+    }
+
     fn refused(&mut self, e: &WireError) {
         match e {
+            WireError::Field {
+                field: "incarnation",
+                ..
+            } => self.impostor += 1,
             WireError::Mission { .. } => self.foreign += 1,
             WireError::Field { field: "step", .. } => self.stale += 1,
             WireError::Delta(argus_core::maps::DeltaError::Future { .. }) => self.stale += 1,
@@ -81,6 +120,41 @@ pub struct Delivery {
     pub bytes: usize,
 }
 
+/// Which message of a UAV the world did without at a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Missed {
+    /// Its map tiles (phase 2): its peers got nothing new from it at that step.
+    Tiles,
+    /// Its map tiles arrived after the relay, before the world advanced: taken then, so its
+    /// peers got them one step later (follows a [`Missed::Tiles`] of the same step).
+    TilesLate,
+    /// Its action (phase 4): it stayed in place.
+    Action,
+}
+
+/// One message the world did without: `uav`'s `what` at `step`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Miss {
+    /// The step.
+    pub step: u32,
+    /// The UAV.
+    pub uav: u16,
+    /// Which message.
+    pub what: Missed,
+}
+
+/// A restarted uav_node taking over its id: from `step`, `uav` is `incarnation`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Rejoin {
+    /// The step of its first accepted tiles.
+    pub step: u32,
+    /// The UAV.
+    pub uav: u16,
+    /// The new incarnation.
+    pub incarnation: u64,
+}
+
 /// What the world node writes when a mission ends: its figures, its record and its counters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MissionReport {
@@ -90,7 +164,12 @@ pub struct MissionReport {
     pub config: MissionConfig,
     /// Steps run.
     pub steps_run: u32,
-    /// The metrics (final once the mission completed).
+    /// Whether the mission ran all its steps. A report written while it runs, or left by a
+    /// crash, is not complete.
+    #[serde(default)]
+    pub complete: bool,
+    /// The metrics over the steps run (eqs. 2-5 normalised by `steps_run`; the paper's final
+    /// figures once complete).
     pub metrics: EpisodeMetrics,
     /// What was refused or missed.
     pub counters: Counters,
@@ -98,6 +177,12 @@ pub struct MissionReport {
     pub tracks: Vec<Vec<Cell>>,
     /// Every relayed delivery.
     pub deliveries: Vec<Delivery>,
+    /// Every message the world did without, in order.
+    #[serde(default)]
+    pub misses: Vec<Miss>,
+    /// Every restarted uav_node that took over its id.
+    #[serde(default)]
+    pub rejoins: Vec<Rejoin>,
     /// Payload bytes of the tiles every UAV published, summed over UAVs and steps.
     pub published_bytes: u64,
     /// Wall time of each step (sensing sent to world advanced), microseconds; filled by the
@@ -116,6 +201,12 @@ pub struct WorldRuntime {
     actions: Vec<Option<Action>>,
     /// UAVs that missed a deadline and have sent nothing valid since: not waited for.
     absent: Vec<bool>,
+    /// Per UAV: the incarnation whose messages are taken (none before its first tiles).
+    incarnation: Vec<Option<u64>>,
+    misses: Vec<Miss>,
+    rejoins: Vec<Rejoin>,
+    /// Whether this step's inboxes have been made.
+    relayed: bool,
     /// Target positions by step, when a separate target simulation provides them.
     external_targets: Option<BTreeMap<u32, Vec<(f64, f64)>>>,
     counters: Counters,
@@ -147,11 +238,16 @@ impl WorldRuntime {
             tiles_in: vec![false; m],
             actions: vec![None; m],
             absent: vec![false; m],
+            incarnation: vec![None; m],
+            misses: Vec::new(),
+            rejoins: Vec::new(),
+            relayed: false,
             external_targets: None,
             published_bytes: 0,
             counters: Counters {
                 missed_actions: vec![0; m],
                 missed_tiles: vec![0; m],
+                rejoins: vec![0; m],
                 ..Counters::default()
             },
             deliveries: Vec::new(),
@@ -203,22 +299,72 @@ impl WorldRuntime {
             .collect()
     }
 
-    /// Phase 2: a UAV's published tiles. Refused messages are counted and returned as errors.
+    /// Phase 2: a UAV's published tiles. Refused messages are counted and returned as errors;
+    /// a repeat of tiles already taken this step is counted as a duplicate and ignored. Tiles
+    /// of a new incarnation (a restarted uav_node) take over the UAV's id when its previous
+    /// one is known dead (absent); the relay then sends it everything its peers hold.
     pub fn on_tiles(&mut self, msg: MapTilesMsg) -> Result<(), WireError> {
         let step = self.world.step();
         let bytes = msg.payload_bytes();
+        let incarnation = msg.incarnation;
+        let sent_at = msg.step;
         let result = msg.into_delta(&self.ctx, step).and_then(|d| {
             self.ctx.current_step(d.step, step)?;
+            let i = d.from as usize;
+            match self.incarnation[i] {
+                Some(known) if known == incarnation => {}
+                None => self.incarnation[i] = Some(incarnation),
+                Some(_) if self.absent[i] => {
+                    self.incarnation[i] = Some(incarnation);
+                    self.relay.forget_receiver(i);
+                    self.counters.rejoins[i] += 1;
+                    self.rejoins.push(Rejoin {
+                        step,
+                        uav: d.from,
+                        incarnation,
+                    });
+                    self.tiles_in[i] = false;
+                    self.actions[i] = None;
+                    tracing::info!(
+                        uav = d.from,
+                        step,
+                        incarnation,
+                        "a restarted uav_node rejoined"
+                    );
+                }
+                Some(known) => return Err(impostor(d.from, incarnation, known)),
+            }
+            if self.tiles_in[i] {
+                self.counters.duplicate += 1;
+                return Ok(());
+            }
             self.relay.accept(&d, step)?;
-            self.tiles_in[d.from as usize] = true;
-            self.absent[d.from as usize] = false;
+            if self.relayed {
+                self.misses.push(Miss {
+                    step,
+                    uav: d.from,
+                    what: Missed::TilesLate,
+                });
+            }
+            self.tiles_in[i] = true;
+            self.absent[i] = false;
             self.published_bytes += bytes as u64;
             Ok(())
         });
         if let Err(e) = &result {
-            self.counters.refused(e);
+            self.counters.refused_at(e, sent_at, step);
         }
         result
+    }
+
+    /// The UAVs whose tiles of this step have not arrived.
+    pub fn tiles_missing(&self) -> impl Iterator<Item = u16> + '_ {
+        (0..self.tiles_in.len() as u16).filter(|&i| !self.tiles_in[i as usize])
+    }
+
+    /// The UAVs whose action of this step has not arrived.
+    pub fn actions_missing(&self) -> impl Iterator<Item = u16> + '_ {
+        (0..self.actions.len() as u16).filter(|&i| self.actions[i as usize].is_none())
     }
 
     /// Whether the tiles of this step have arrived from every UAV not marked absent.
@@ -233,13 +379,21 @@ impl WorldRuntime {
     /// UAVs whose tiles are missing are counted once per step here, and marked absent.
     pub fn relay_for(&mut self, receiver: u16) -> InboxMsg {
         let r = receiver as usize;
+        let step = self.world.step();
         if r == 0 {
-            for (i, seen) in self.tiles_in.iter().enumerate() {
-                self.counters.missed_tiles[i] += u64::from(!seen);
-                self.absent[i] |= !seen;
+            self.relayed = true;
+            for (i, &seen) in self.tiles_in.iter().enumerate() {
+                if !seen {
+                    self.counters.missed_tiles[i] += 1;
+                    self.absent[i] = true;
+                    self.misses.push(Miss {
+                        step,
+                        uav: i as u16,
+                        what: Missed::Tiles,
+                    });
+                }
             }
         }
-        let step = self.world.step();
         let mut out = Vec::new();
         for s in 0..self.config.uavs as usize {
             if self.world.in_range(r, s) {
@@ -265,16 +419,35 @@ impl WorldRuntime {
         }
     }
 
-    /// Phase 4: a UAV's action for the next step.
+    /// Phase 4: a UAV's action for the next step. It also acknowledges that step's inbox to
+    /// the relay. A repeat is counted as a duplicate and ignored; an action of an incarnation
+    /// other than the UAV's current one is refused.
     pub fn on_action(&mut self, msg: UavActionMsg) -> Result<(), WireError> {
+        let incarnation = msg.incarnation;
+        let sent_at = msg.step;
+        let now = self.world.step();
         let result = msg
             .into_action(&self.ctx, self.world.step())
-            .map(|(uav, a)| {
-                self.actions[uav as usize] = Some(a);
-                self.absent[uav as usize] = false;
+            .and_then(|(uav, a)| {
+                let i = uav as usize;
+                match self.incarnation[i] {
+                    Some(known) if known != incarnation => {
+                        return Err(impostor(uav, incarnation, known))
+                    }
+                    None => self.incarnation[i] = Some(incarnation),
+                    Some(_) => {}
+                }
+                if self.actions[i].is_some() {
+                    self.counters.duplicate += 1;
+                } else {
+                    self.actions[i] = Some(a);
+                    self.absent[i] = false;
+                    self.relay.acknowledge(i);
+                }
+                Ok(())
             });
         if let Err(e) = &result {
-            self.counters.refused(e);
+            self.counters.refused_at(e, sent_at, now);
         }
         result
     }
@@ -353,8 +526,15 @@ impl WorldRuntime {
             .iter()
             .enumerate()
             .map(|(i, a)| {
-                self.counters.missed_actions[i] += u64::from(a.is_none());
-                self.absent[i] |= a.is_none();
+                if a.is_none() {
+                    self.counters.missed_actions[i] += 1;
+                    self.absent[i] = true;
+                    self.misses.push(Miss {
+                        step: next - 1,
+                        uav: i as u16,
+                        what: Missed::Action,
+                    });
+                }
                 a.unwrap_or(Action::STAY)
             })
             .collect();
@@ -365,6 +545,7 @@ impl WorldRuntime {
         self.tracks.push(self.world.uav_cells().to_vec());
         self.actions.fill(None);
         self.tiles_in.fill(false);
+        self.relayed = false;
         true
     }
 
@@ -397,10 +578,17 @@ impl WorldRuntime {
             mission_id: self.ctx.mission_id,
             config: (*self.config).clone(),
             steps_run: self.world.step(),
-            metrics: self.world.metrics(),
+            complete: self.world.is_done(),
+            metrics: if self.world.is_done() {
+                self.world.metrics()
+            } else {
+                self.world.running_metrics()
+            },
             counters: self.counters.clone(),
             tracks: self.tracks.clone(),
             deliveries: self.deliveries.clone(),
+            misses: self.misses.clone(),
+            rejoins: self.rejoins.clone(),
             published_bytes: self.published_bytes,
             step_us: Vec::new(),
         }
@@ -430,26 +618,39 @@ impl WorldRuntime {
 /// One UAV node's state: its agent (maps, stream) and its policy.
 pub struct UavRuntime {
     ctx: WireContext,
+    incarnation: u64,
     agent: Agent,
     policy: Box<dyn Policy>,
     delta: MapDelta,
     counters: Counters,
-    sensed: Option<u32>,
+    /// The last sensing taken and the tiles it was answered with.
+    tiles: Option<MapTilesMsg>,
+    /// The last inbox taken and the action it was answered with.
+    action: Option<UavActionMsg>,
 }
 
 impl UavRuntime {
-    /// UAV `id` of a mission.
-    pub fn new(config: MissionConfig, mission_id: u64, id: u16, policy: Box<dyn Policy>) -> Self {
+    /// UAV `id` of a mission, run by the process `incarnation` (drawn at its start, so that
+    /// a restarted process is told from its predecessor).
+    pub fn new(
+        config: MissionConfig,
+        mission_id: u64,
+        id: u16,
+        incarnation: u64,
+        policy: Box<dyn Policy>,
+    ) -> Self {
         let ctx = WireContext::new(mission_id, &config);
         let config = Arc::new(config);
         let fp = Arc::new(Footprint::of(&config));
         Self {
             ctx,
+            incarnation,
             agent: Agent::new(config, fp, id),
             policy,
             delta: MapDelta::default(),
             counters: Counters::default(),
-            sensed: None,
+            tiles: None,
+            action: None,
         }
     }
 
@@ -458,37 +659,61 @@ impl UavRuntime {
         &self.agent
     }
 
+    /// This process's incarnation.
+    pub fn incarnation(&self) -> u64 {
+        self.incarnation
+    }
+
     /// What this node refused.
     pub fn counters(&self) -> &Counters {
         &self.counters
     }
 
-    /// Phases 1-2: takes this step's sensing and answers with its tiles. Sensing of a step
-    /// not after the last one sensed is refused as stale.
+    /// Phases 1-2: takes this step's sensing and answers with its tiles. A repeat of the
+    /// sensing last taken (the world resends what was not answered) gets the same tiles
+    /// again; sensing of an earlier step is refused as stale.
     pub fn on_sensing(&mut self, msg: SensingMsg) -> Result<MapTilesMsg, WireError> {
+        let last = self.tiles.as_ref().map(|t| t.step);
         let s = msg
             .into_sensing(&self.ctx, self.agent.id())
-            .and_then(|s| match self.sensed {
-                Some(last) if s.step <= last => Err(WireError::Field {
+            .inspect_err(|e| self.counters.refused(e))?;
+        match (last, &self.tiles) {
+            (Some(l), Some(t)) if s.step == l => {
+                self.counters.duplicate += 1;
+                return Ok(t.clone());
+            }
+            (Some(l), _) if s.step < l => {
+                let e = WireError::Field {
                     field: "step",
                     value: s.step.to_string(),
-                    allowed: format!("a step after the last one sensed ({last})"),
-                }),
-                _ => Ok(s),
-            })
-            .inspect_err(|e| self.counters.refused(e))?;
-        self.sensed = Some(s.step);
+                    allowed: format!("{l} or later (the last step sensed)"),
+                };
+                self.counters.refused(&e);
+                return Err(e);
+            }
+            _ => {}
+        }
         self.agent.sense(&s);
         self.agent.publish(&mut self.delta);
-        Ok(MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta))
+        let mut out = MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta);
+        out.incarnation = self.incarnation;
+        self.tiles = Some(out.clone());
+        Ok(out)
     }
 
     /// Phases 3-4: merges what the relay sent (refused deltas are counted and skipped) and
-    /// answers with the action for the next step. An inbox of another mission, UAV or step
-    /// (or before any sensing) is refused whole.
+    /// answers with the action for the next step. A repeat of the inbox last taken gets the
+    /// same action again (merging and acting happen once per step). An inbox of another
+    /// mission, UAV or step (or before any sensing) is refused whole.
     pub fn on_inbox(&mut self, inbox: InboxMsg) -> Result<UavActionMsg, WireError> {
+        if let Some(a) = self.action.filter(|a| {
+            a.step == inbox.step && inbox.mission_id == self.ctx.mission_id && inbox.uav == a.uav
+        }) {
+            self.counters.duplicate += 1;
+            return Ok(a);
+        }
         let now = self.agent.step();
-        let deltas = match self.sensed {
+        let deltas = match self.tiles {
             Some(_) => inbox.into_deltas(&self.ctx, self.agent.id(), now),
             None => Err(WireError::Field {
                 field: "step",
@@ -504,11 +729,14 @@ impl UavRuntime {
             }
         }
         let action = self.agent.act(self.policy.as_mut());
-        Ok(UavActionMsg {
+        let out = UavActionMsg {
             mission_id: self.ctx.mission_id,
             uav: self.agent.id(),
+            incarnation: self.incarnation,
             step: now,
             action: action.index() as u8,
-        })
+        };
+        self.action = Some(out);
+        Ok(out)
     }
 }

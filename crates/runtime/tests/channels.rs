@@ -6,8 +6,8 @@ use argus_core::{Cell, Episode, EpisodeMetrics, Mission, MissionConfig, PolicyFa
 use argus_msgs::{InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, UavActionMsg};
 use argus_policies::PolicySpec;
 use argus_runtime::{
-    drive, Counters, Delivery, Incoming, Pace, TargetSimRuntime, UavRuntime, WorldLink,
-    WorldRuntime,
+    drive, replay, Counters, Delivery, Incoming, Missed, MissionReport, Pace, TargetSimRuntime,
+    UavRuntime, WorldLink, WorldRuntime,
 };
 use std::collections::VecDeque;
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -20,6 +20,7 @@ enum ToUav {
 }
 
 struct Outcome {
+    report: MissionReport,
     metrics: EpisodeMetrics,
     tracks: Vec<Vec<Cell>>,
     counters: Counters,
@@ -50,12 +51,14 @@ impl WorldLink for ChannelLink {
             self.injected.push_back(Incoming::Action(UavActionMsg {
                 mission_id: MISSION,
                 uav: 0,
+                incarnation: 1,
                 step: step + 7,
                 action: 1,
             }));
             self.injected.push_back(Incoming::Action(UavActionMsg {
                 mission_id: MISSION,
                 uav: 0,
+                incarnation: 1,
                 step,
                 action: 200,
             }));
@@ -94,7 +97,7 @@ fn run(
     hostile: bool,
     deadline: Duration,
 ) -> Outcome {
-    run_with(cfg, spec, die, hostile, deadline, false)
+    run_with(cfg, spec, die, hostile, Pace::Lockstep { deadline }, false)
 }
 
 /// [`run`], with the targets from a separate simulation when `separate_targets`.
@@ -103,7 +106,7 @@ fn run_with(
     spec: PolicySpec,
     die: Option<(u16, u32)>,
     hostile: bool,
-    deadline: Duration,
+    pace: Pace,
     separate_targets: bool,
 ) -> Outcome {
     let m = cfg.uavs as usize;
@@ -119,7 +122,7 @@ fn run_with(
         to_uavs.push(tx);
         let out = to_world.clone();
         let policy = spec.build(cfg, id);
-        let mut uav = UavRuntime::new(cfg.clone(), MISSION, id, policy);
+        let mut uav = UavRuntime::new(cfg.clone(), MISSION, id, 1, policy);
         handles.push(thread::spawn(move || {
             for msg in rx {
                 match msg {
@@ -147,13 +150,14 @@ fn run_with(
         injected: VecDeque::new(),
         targets: separate_targets.then(|| TargetSimRuntime::new(cfg, MISSION)),
     };
-    futures::executor::block_on(drive(&mut world, &mut link, Pace::Lockstep { deadline }))
+    futures::executor::block_on(drive(&mut world, &mut link, pace))
         .expect("the world simulates its own targets");
     drop(link);
     for h in handles {
         h.join().unwrap();
     }
     Outcome {
+        report: world.report(),
         metrics: world.metrics(),
         tracks: world.tracks().to_vec(),
         counters: world.counters().clone(),
@@ -184,7 +188,8 @@ fn threads_and_channels_reproduce_the_in_process_simulator() {
         let reference = in_process(&cfg, spec);
         for separate_targets in [false, true] {
             let deadline = Duration::from_secs(30);
-            let out = run_with(&cfg, spec, None, false, deadline, separate_targets);
+            let pace = Pace::Lockstep { deadline };
+            let out = run_with(&cfg, spec, None, false, pace, separate_targets);
             let how = if separate_targets {
                 "separate"
             } else {
@@ -292,4 +297,151 @@ fn hostile_target_states_are_refused_and_counted() {
     assert!(world.targets_ready());
     let c = world.counters();
     assert_eq!((c.foreign, c.stale, c.malformed), (1, 3, 2));
+}
+
+#[test]
+fn a_dead_uav_in_real_time_costs_the_others_nothing() {
+    let cfg = config();
+    let pace = Pace::RealTime {
+        period: Duration::from_millis(20),
+    };
+    let out = run_with(&cfg, PolicySpec::Pamts, Some((2, 20)), false, pace, false);
+    let c = &out.counters;
+    for i in [0, 1, 3, 4] {
+        assert_eq!(c.missed_actions[i], 0, "UAV {i} lost nothing: {c:?}");
+    }
+    assert_eq!(c.missed_actions[2], u64::from(cfg.steps) - 21, "{c:?}");
+    assert!(out.report.misses.iter().all(|m| m.uav == 2 && m.step > 20));
+    let reference = replay(&cfg, &PolicySpec::Pamts, &out.report.misses).unwrap();
+    assert_eq!(out.tracks, reference.tracks);
+    assert_eq!(out.metrics, reference.metrics);
+}
+
+#[test]
+fn the_replay_of_no_misses_is_the_in_process_simulator() {
+    let cfg = config();
+    let reference = in_process(&cfg, PolicySpec::Pamts);
+    let r = replay(&cfg, &PolicySpec::Pamts, &[]).unwrap();
+    assert_eq!(r.tracks, reference.tracks);
+    assert_eq!(r.metrics, reference.metrics);
+    assert!(r.complete);
+}
+
+/// Lockstep in one thread: UAV 2's process dies after step `die` and a new incarnation starts
+/// at step `back`. From the rejoin on, its merged maps must equal those of a fresh agent
+/// that, at every step, merges the whole maps of every peer in range (the spec's full-map
+/// merge), cell by cell.
+#[test]
+fn a_restarted_uav_recovers_what_its_peers_hold() {
+    use argus_core::geometry::Footprint;
+    use argus_core::{Agent, MapDelta, Sensing};
+    use std::sync::Arc;
+    let cfg = MissionConfig {
+        steps: 120,
+        seed: 5,
+        comm_range: 30.0,
+        ..MissionConfig::default()
+    };
+    let (die, back) = (30u32, 50u32);
+    let spec = PolicySpec::Pamts;
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
+    let uav =
+        |id: u16, inc: u64| UavRuntime::new(cfg.clone(), MISSION, id, inc, spec.build(&cfg, id));
+    let mut uavs: Vec<UavRuntime> = (0..cfg.uavs as u16).map(|i| uav(i, 1)).collect();
+    let fp = Arc::new(Footprint::of(&cfg));
+    let mut reference: Option<Agent> = None;
+    let mut contacts = 0;
+    let mut sensing = Sensing::default();
+    let mut full = MapDelta::default();
+    loop {
+        let t = world.step();
+        if t == back {
+            uavs[2] = uav(2, 2);
+            reference = Some(Agent::new(Arc::new(cfg.clone()), fp.clone(), 2));
+        }
+        let gone = t > die && t < back;
+        for (msg, u) in world.sensing().into_iter().zip(&mut uavs) {
+            if gone && msg.uav == 2 {
+                continue;
+            }
+            let tiles = u.on_sensing(msg).unwrap();
+            world.on_tiles(tiles).unwrap();
+        }
+        let inboxes: Vec<_> = (0..cfg.uavs as u16).map(|r| world.relay_for(r)).collect();
+        if let Some(r) = &mut reference {
+            world.world().sensing(2, &mut sensing);
+            r.sense(&sensing);
+            for (s, peer) in uavs.iter().enumerate() {
+                if s != 2 && world.world().in_range(2, s) {
+                    peer.agent()
+                        .knowledge()
+                        .delta_since(s as u16, 0, t, &mut full);
+                    r.merge_trusted(&full);
+                    contacts += 1;
+                }
+            }
+        }
+        for (inbox, u) in inboxes.into_iter().zip(&mut uavs) {
+            if gone && inbox.uav == 2 {
+                continue;
+            }
+            let action = u.on_inbox(inbox).unwrap();
+            if !world.is_done() {
+                world.on_action(action).unwrap();
+            }
+        }
+        if let Some(r) = &reference {
+            let got = uavs[2].agent().knowledge();
+            let want = r.knowledge();
+            assert_eq!(got.cells(), want.cells(), "step {t}: MC cell by cell");
+            let live = |k: &argus_core::Knowledge| {
+                let mut u: Vec<_> = k.uavs().live(t).collect();
+                let mut g: Vec<_> = k.targets().live(t).collect();
+                u.sort_by_key(|s| (s.id, s.step));
+                g.sort_by_key(|s| (s.id, s.step));
+                (u, g)
+            };
+            assert_eq!(live(got), live(want), "step {t}: MU and MT");
+        }
+        if world.is_done() {
+            break;
+        }
+        world.advance();
+    }
+    assert!(
+        contacts > 10,
+        "the scenario must bring the newcomer peers: {contacts}"
+    );
+    let report = world.report();
+    assert_eq!(report.counters.rejoins[2], 1);
+    assert_eq!(report.rejoins[0].step, back);
+    assert!(report
+        .misses
+        .iter()
+        .all(|m| m.uav == 2 && m.step > die && m.step < back));
+    assert!(report.misses.iter().any(|m| m.what == Missed::Action));
+}
+
+#[test]
+fn a_second_live_process_for_a_taken_id_is_refused() {
+    let cfg = config();
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
+    let mut a = UavRuntime::new(cfg.clone(), MISSION, 1, 1, PolicySpec::Pamts.build(&cfg, 1));
+    let mut b = UavRuntime::new(cfg.clone(), MISSION, 1, 2, PolicySpec::Pamts.build(&cfg, 1));
+    let sensing = world.sensing().swap_remove(1);
+    world
+        .on_tiles(a.on_sensing(sensing.clone()).unwrap())
+        .unwrap();
+    assert!(world
+        .on_tiles(b.on_sensing(sensing.clone()).unwrap())
+        .is_err());
+    assert_eq!(world.counters().impostor, 1);
+    // A repeat of the same tiles is a duplicate, not a second delivery.
+    world.on_tiles(a.on_sensing(sensing).unwrap()).unwrap();
+    assert_eq!(world.counters().duplicate, 1);
+    assert_eq!(
+        a.counters().duplicate,
+        1,
+        "the UAV answered the repeated sensing from cache"
+    );
 }

@@ -1,0 +1,234 @@
+//! System tests of the fault model (README, "Fault model"): each fault injected into a running
+//! 5-UAV mission by launch_scripts/mission.sh (`--fault`, `--netfault`), and its promise
+//! checked from the world's report.
+//!
+//! - a UAV killed in real time costs the other UAVs nothing, and the mission equals the
+//!   in-process replay without the dead UAV's messages;
+//! - a restarted uav_node rejoins within a bounded number of steps;
+//! - a paused uav_node (its DDS threads end) is restarted and takes part again;
+//! - UDP loss (30%), delay, duplication and reordering under two UAVs leave a lockstep
+//!   mission equal to the in-process run, bit for bit;
+//! - a lost target_sim_node fails the mission with a report over the steps actually run;
+//! - a killed world_node leaves a readable report up to a whole step, marked incomplete, and a
+//!   recording readable up to its last whole chunk.
+
+mod common;
+
+use argus_args::{Exec, PolicyArg};
+use argus_core::{Mission, MissionConfig};
+use argus_policies::PolicySpec;
+use argus_runtime::{replay, Missed, MissionReport};
+use common::{mission_sh, read_report, run_dir};
+use std::path::Path;
+use std::process::{Command, Output};
+use std::sync::Mutex;
+
+const UAVS: usize = 5;
+
+/// One fault mission at a time: real-time missions and discovery under loss must not compete
+/// for the two cores with the other fault missions.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn run(name: &str, faults: &[&str], world_opts: &[&str]) -> (Output, std::path::PathBuf) {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = run_dir(name);
+    let out = mission_sh(name, &dir, UAVS, "pamts", faults, world_opts);
+    (out, dir)
+}
+
+fn assert_completed(out: &Output, dir: &Path) -> MissionReport {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        std::fs::read_to_string(dir.join("faults.log")).unwrap_or_default()
+    );
+    let r = read_report(dir);
+    assert!(
+        r.complete && r.steps_run == r.config.steps,
+        "{:?}",
+        r.counters
+    );
+    r
+}
+
+/// UAV `uav`'s misses lie in `from..=to`, and nobody else missed anything.
+fn assert_only_misses(r: &MissionReport, uav: u16, from: u32, to: u32) {
+    for m in &r.misses {
+        assert!(
+            m.uav == uav && (from..=to).contains(&m.step),
+            "{m:?} outside UAV {uav}'s {from}..={to}: {:?}",
+            r.counters
+        );
+    }
+}
+
+#[test]
+fn real_time_a_killed_uav_costs_the_others_nothing() {
+    let (out, dir) = run(
+        "rt-kill",
+        &["--fault", "kill:uav_2@50"],
+        &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
+    );
+    let r = assert_completed(&out, &dir);
+    assert_only_misses(&r, 2, 50, 150);
+    assert!(r.counters.missed_actions[2] >= 90, "{:?}", r.counters);
+    // The same mission in one process, without exactly the messages the world did without.
+    let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
+    assert_eq!(r.tracks, reference.tracks, "tracks");
+    assert_eq!(r.metrics, reference.metrics, "metrics");
+}
+
+#[test]
+fn a_restarted_uav_node_rejoins_within_a_few_steps() {
+    let (out, dir) = run(
+        "restart",
+        &["--fault", "restart:uav_2@50"],
+        &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
+    );
+    let r = assert_completed(&out, &dir);
+    assert_eq!(r.counters.rejoins, vec![0, 0, 1, 0, 0]);
+    let back = r.rejoins[0].step;
+    assert!((50..=80).contains(&back), "rejoined at step {back}");
+    assert_only_misses(&r, 2, 50, back);
+    let log = std::fs::read_to_string(dir.join("uav_2_r50.log")).unwrap();
+    assert!(log.contains("mission completed"), "{log}");
+}
+
+#[test]
+fn a_paused_uav_node_takes_part_again() {
+    let (out, dir) = run(
+        "pause",
+        &["--fault", "pause:uav_2@50:1"],
+        &["--seed", "7", "--rate-hz", "20", "--set", "steps=200"],
+    );
+    let r = assert_completed(&out, &dir);
+    // 1 s at 20 Hz is 20 steps; a restart after lost DDS threads takes a few more.
+    assert_only_misses(&r, 2, 50, 100);
+    let after: Vec<_> = r.misses.iter().filter(|m| m.step > 100).collect();
+    assert!(after.is_empty(), "{after:?}");
+}
+
+#[test]
+fn lockstep_under_udp_loss_delay_duplication_and_reordering_equals_the_in_process_run() {
+    let (out, dir) = run(
+        "lossy",
+        &[
+            "--netfault",
+            "uav_1=loss=0.3,seed=1",
+            "--netfault",
+            "uav_3=delay_ms=20,jitter_ms=10,dup=0.1,reorder=0.25,seed=2",
+        ],
+        // Discovery itself (reliable, heartbeat-paced) is slow under 30% loss.
+        &["--seed", "11", "--join-timeout-s", "180"],
+    );
+    let r = assert_completed(&out, &dir);
+    let policy: PolicyArg = "pamts".parse().unwrap();
+    let reference = Mission::run(r.config.clone(), &policy.load(Exec::Sample).unwrap()).unwrap();
+    assert_eq!(r.tracks, reference.tracks, "tracks");
+    assert_eq!(r.metrics, reference.metrics, "metrics");
+    assert!(r.misses.is_empty(), "{:?}", r.misses);
+    for uav in ["uav_1", "uav_3"] {
+        let log = std::fs::read_to_string(dir.join(format!("{uav}.log"))).unwrap();
+        assert!(
+            log.contains("netfault:"),
+            "{uav} ran under the fault library: {log}"
+        );
+    }
+}
+
+/// The in-process run of `config` cut to its first `steps` steps.
+fn in_process_prefix(config: &MissionConfig, steps: u32) -> argus_core::Episode {
+    let cut = MissionConfig {
+        steps,
+        ..config.clone()
+    };
+    Mission::run(cut, &PolicySpec::Pamts).unwrap()
+}
+
+#[test]
+fn a_lost_target_sim_node_ends_the_mission_with_a_report_over_the_steps_run() {
+    let (out, dir) = run(
+        "targets-lost",
+        &["--fault", "kill:target_sim_node@100"],
+        &["--seed", "7", "--deadline-ms", "300", "--set", "steps=400"],
+    );
+    assert!(
+        !out.status.success(),
+        "the world cannot go on without targets"
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("target_sim_node"), "{stderr}");
+    let r = read_report(&dir);
+    assert!(!r.complete);
+    assert!((100..400).contains(&r.steps_run), "{}", r.steps_run);
+    assert_eq!(r.step_us.len(), r.steps_run as usize);
+    let reference = in_process_prefix(&r.config, r.steps_run);
+    assert_eq!(r.tracks, reference.tracks, "tracks");
+    assert_eq!(r.metrics, reference.metrics, "metrics over the steps run");
+    assert!(r.misses.is_empty());
+}
+
+#[test]
+fn a_killed_world_node_leaves_a_readable_report_and_recording() {
+    let dir = run_dir("world-lost-rec");
+    let mcap = dir.join("mission.mcap");
+    let (out, dir) = run(
+        "world-lost",
+        &["--fault", "kill:world_node@600"],
+        &[
+            "--seed",
+            "7",
+            "--set",
+            "steps=60000",
+            "--viz-every",
+            "0",
+            "--record",
+            mcap.to_str().unwrap(),
+        ],
+    );
+    assert!(!out.status.success());
+    let r = read_report(&dir);
+    assert!(!r.complete);
+    assert!(r.steps_run > 0 && r.steps_run <= 600, "{}", r.steps_run);
+    assert_eq!(r.tracks.len(), r.steps_run as usize + 1);
+    let reference = in_process_prefix(&r.config, r.steps_run);
+    assert_eq!(r.tracks, reference.tracks, "tracks");
+    assert_eq!(r.metrics, reference.metrics, "metrics over the steps run");
+    assert!(r.misses.iter().all(|m| m.what != Missed::Action));
+    // The recording, cut mid-chunk, reads up to its last whole chunk: in Rust (what
+    // `argus render --mcap` uses) and in the Python MCAP stream reader.
+    let rec = argus_record::Recording::open(&mcap).unwrap();
+    let topics = rec.topics().unwrap();
+    let metrics = topics
+        .iter()
+        .find(|(t, _, _)| t == "/world/metrics")
+        .map_or(0, |t| t.2);
+    assert!(metrics > 10, "{topics:?}");
+    let python = common::repo().join(".venv/bin/python");
+    let read = Command::new(python)
+        .args(["-c", PYTHON_STREAM_READ])
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    let n: u64 = String::from_utf8_lossy(&read.stdout)
+        .trim()
+        .parse()
+        .unwrap_or(0);
+    let total: u64 = topics.iter().map(|t| t.2).sum();
+    assert_eq!(n, total, "{}", String::from_utf8_lossy(&read.stderr));
+}
+
+/// Counts the messages of an MCAP file with the Python stream reader, up to where it ends.
+const PYTHON_STREAM_READ: &str = r#"
+import sys
+from mcap.reader import NonSeekingReader
+n = 0
+try:
+    with open(sys.argv[1], "rb") as f:
+        for _ in NonSeekingReader(f).iter_messages(log_time_order=False):
+            n += 1
+except Exception as e:
+    print(f"ends after {n} messages: {e}", file=sys.stderr)
+print(n)
+"#;
