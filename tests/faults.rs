@@ -6,6 +6,7 @@
 //!   in-process replay without the dead UAV's messages;
 //! - a restarted uav_node rejoins within a bounded number of steps;
 //! - a paused uav_node (its DDS threads end) is restarted and takes part again;
+//! - a paused world_node builds its participant again and the mission goes on;
 //! - UDP loss (30%), delay, duplication and reordering under two UAVs leave a lockstep
 //!   mission equal to the in-process run, bit for bit;
 //! - a lost target_sim_node fails the mission with a report over the steps actually run;
@@ -15,7 +16,7 @@
 mod common;
 
 use argus_args::{Exec, PolicyArg};
-use argus_core::{Mission, MissionConfig};
+use argus_core::{EpisodeMetrics, Mission, MissionConfig};
 use argus_policies::PolicySpec;
 use argus_runtime::{replay, Missed, MissionReport};
 use common::{mission_sh, read_report, run_dir};
@@ -52,6 +53,22 @@ fn assert_completed(out: &Output, dir: &Path) -> MissionReport {
     r
 }
 
+/// `r`'s tracks and metrics equal `tracks` and `metrics`; otherwise names the first step at
+/// which they part.
+fn assert_same_run(r: &MissionReport, tracks: &[Vec<argus_core::Cell>], metrics: &EpisodeMetrics) {
+    if let Some(t) =
+        (0..r.tracks.len().max(tracks.len())).find(|&t| r.tracks.get(t) != tracks.get(t))
+    {
+        panic!(
+            "the tracks part at step {t}: {:?} against {:?}; misses {:?}",
+            r.tracks.get(t),
+            tracks.get(t),
+            r.misses
+        );
+    }
+    assert_eq!(&r.metrics, metrics, "metrics");
+}
+
 /// UAV `uav`'s misses lie in `from..=to`, and nobody else missed anything.
 fn assert_only_misses(r: &MissionReport, uav: u16, from: u32, to: u32) {
     for m in &r.misses {
@@ -75,8 +92,7 @@ fn real_time_a_killed_uav_costs_the_others_nothing() {
     assert!(r.counters.missed_actions[2] >= 90, "{:?}", r.counters);
     // The same mission in one process, without exactly the messages the world did without.
     let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
-    assert_eq!(r.tracks, reference.tracks, "tracks");
-    assert_eq!(r.metrics, reference.metrics, "metrics");
+    assert_same_run(&r, &reference.tracks, &reference.metrics);
 }
 
 #[test]
@@ -110,6 +126,26 @@ fn a_paused_uav_node_takes_part_again() {
 }
 
 #[test]
+fn a_paused_world_node_builds_its_participant_again_and_the_mission_goes_on() {
+    let (out, dir) = run(
+        "world-pause",
+        &["--fault", "pause:world_node@50:1"],
+        &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
+    );
+    let r = assert_completed(&out, &dir);
+    // The pause stops the clock itself; until the world sees its DDS threads gone, its
+    // messages go nowhere: the UAVs lose the few steps around it, and nothing after.
+    for m in &r.misses {
+        assert!((50..=60).contains(&m.step), "{m:?}: {:?}", r.counters);
+    }
+    let log = std::fs::read_to_string(dir.join("world_node.log")).unwrap();
+    assert!(
+        log.contains("the mission goes on over a new participant") || r.misses.is_empty(),
+        "the world built its participant again, or its DDS threads survived the pause"
+    );
+}
+
+#[test]
 fn lockstep_under_udp_loss_delay_duplication_and_reordering_equals_the_in_process_run() {
     let (out, dir) = run(
         "lossy",
@@ -125,8 +161,7 @@ fn lockstep_under_udp_loss_delay_duplication_and_reordering_equals_the_in_proces
     let r = assert_completed(&out, &dir);
     let policy: PolicyArg = "pamts".parse().unwrap();
     let reference = Mission::run(r.config.clone(), &policy.load(Exec::Sample).unwrap()).unwrap();
-    assert_eq!(r.tracks, reference.tracks, "tracks");
-    assert_eq!(r.metrics, reference.metrics, "metrics");
+    assert_same_run(&r, &reference.tracks, &reference.metrics);
     assert!(r.misses.is_empty(), "{:?}", r.misses);
     for uav in ["uav_1", "uav_3"] {
         let log = std::fs::read_to_string(dir.join(format!("{uav}.log"))).unwrap();
@@ -164,8 +199,7 @@ fn a_lost_target_sim_node_ends_the_mission_with_a_report_over_the_steps_run() {
     assert!((100..400).contains(&r.steps_run), "{}", r.steps_run);
     assert_eq!(r.step_us.len(), r.steps_run as usize);
     let reference = in_process_prefix(&r.config, r.steps_run);
-    assert_eq!(r.tracks, reference.tracks, "tracks");
-    assert_eq!(r.metrics, reference.metrics, "metrics over the steps run");
+    assert_same_run(&r, &reference.tracks, &reference.metrics);
     assert!(r.misses.is_empty());
 }
 
@@ -193,8 +227,7 @@ fn a_killed_world_node_leaves_a_readable_report_and_recording() {
     assert!(r.steps_run > 0 && r.steps_run <= 600, "{}", r.steps_run);
     assert_eq!(r.tracks.len(), r.steps_run as usize + 1);
     let reference = in_process_prefix(&r.config, r.steps_run);
-    assert_eq!(r.tracks, reference.tracks, "tracks");
-    assert_eq!(r.metrics, reference.metrics, "metrics over the steps run");
+    assert_same_run(&r, &reference.tracks, &reference.metrics);
     assert!(r.misses.iter().all(|m| m.what != Missed::Action));
     // The recording, cut mid-chunk, reads up to its last whole chunk: in Rust (what
     // `argus render --mcap` uses) and in the Python MCAP stream reader.

@@ -97,69 +97,107 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
     let pace = args.pace()?;
     let mission_id = args.mission_id.unwrap_or_else(argus_ros::mission::fresh_id);
     dds::runtime()?.block_on(async {
-        let context = dds::context(&args.net)?;
-        let watchdog = dds::DdsWatchdog::start();
-        let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
         let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
-        let world = Endpoints::new(&mut node, config.uavs as u16, recorder.is_some())?;
         let spec = MissionSpecMsg::new(mission_id, &config, args.viz_every);
         if let Some(r) = &mut recorder {
             r.record(names::MISSION, &spec, Time::now().nanos())?;
         }
-        world
-            .spec
-            .publish(spec)
-            .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
-        tracing::info!(
-            mission_id,
-            uavs = config.uavs,
-            steps = config.steps,
-            "mission published"
-        );
-        tokio::select! {
-            r = world.wait_for_peers(&node, Duration::from_secs(args.join_timeout_s)) => r?,
-            _ = watchdog.lost() => return Err(watchdog.error()),
-        }
-        tracing::info!("every node joined; the mission starts");
+        let uavs = config.uavs as u16;
         let mut runtime = WorldRuntime::new(config, mission_id)?.with_external_targets();
-        let mut link = DdsLink {
-            endpoints: &world,
-            events: world.events(),
-            viz_every: args.viz_every,
-            trails: Trails::default(),
-            recorder,
-            flushed: Instant::now(),
-        };
         let mut step_us = Vec::new();
         let mut checkpoint = Checkpoint::new(args.report.as_deref());
-        let outcome = tokio::select! {
-            r = drive_observed(&mut runtime, &mut link, pace, |w, us| {
-                step_us.push(us);
-                let step = w.step();
-                if args.progress_every > 0 && step.is_multiple_of(args.progress_every) {
-                    tracing::info!(step, eta = w.metrics_msg().eta, "progress");
+        let mut rebuilds = 0;
+        let outcome = loop {
+            // A participant, its endpoints and the mission, and the mission driven over them
+            // until it ends or the participant's threads do (then all of it is built again
+            // and the mission goes on from the step it was at).
+            let context = dds::context(&args.net)?;
+            let watchdog = dds::DdsWatchdog::start();
+            let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
+            let world = Endpoints::new(&mut node, uavs, recorder.is_some())?;
+            world
+                .spec
+                .publish(spec.clone())
+                .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
+            if rebuilds == 0 {
+                tracing::info!(
+                    mission_id,
+                    uavs,
+                    steps = runtime.config().steps,
+                    "mission published"
+                );
+                tokio::select! {
+                    r = world.wait_for_peers(&node, Duration::from_secs(args.join_timeout_s)) => r?,
+                    _ = watchdog.lost() => return Err(watchdog.error()),
                 }
-                checkpoint.maybe_write(w, &step_us);
-            }) => Some(r.map_err(anyhow::Error::from)),
-            _ = watchdog.lost() => Some(Err(watchdog.error())),
-            _ = dds::shutdown_signal() => None,
+                tracing::info!("every node joined; the mission starts");
+            } else {
+                // The nodes that are alive find the new participant within a few seconds;
+                // the dead ones are the protocol's business (absent, counted).
+                let wait = Duration::from_secs(args.join_timeout_s.min(REJOIN_WAIT_S));
+                if let Err(e) = world.wait_for_peers(&node, wait).await {
+                    tracing::warn!("going on without every node: {e:#}");
+                }
+                tracing::info!(
+                    step = runtime.step(),
+                    "the mission goes on over a new participant"
+                );
+            }
+            let mut link = DdsLink {
+                endpoints: &world,
+                events: world.events(),
+                viz_every: args.viz_every,
+                trails: Trails::default(),
+                recorder: recorder.take(),
+                flushed: Instant::now(),
+            };
+            let outcome = tokio::select! {
+                r = drive_observed(&mut runtime, &mut link, pace, |w, us| {
+                    step_us.push(us);
+                    let step = w.step();
+                    if args.progress_every > 0 && step.is_multiple_of(args.progress_every) {
+                        tracing::info!(step, eta = w.metrics_msg().eta, "progress");
+                    }
+                    checkpoint.maybe_write(w, &step_us);
+                }) => Some(r.map_err(anyhow::Error::from)),
+                _ = watchdog.lost() => {
+                    recorder = link.recorder.take();
+                    drop(link);
+                    drop(world);
+                    rebuilds += 1;
+                    if rebuilds > MAX_REBUILDS {
+                        break Some(Err(watchdog.error()));
+                    }
+                    tracing::warn!(
+                        step = runtime.step(),
+                        "{}; building the participant again",
+                        dds::DdsLost
+                    );
+                    // Its threads are gone: nothing to leave cleanly.
+                    drop((node, spinner, context));
+                    continue;
+                }
+                _ = dds::shutdown_signal() => None,
+            };
+            if let Some(Ok(_)) = outcome {
+                // Let the last inboxes reach the UAVs before the participant goes.
+                tokio::time::sleep(Duration::from_millis(300)).await;
+            }
+            recorder = link.recorder.take();
+            drop(link);
+            drop(world);
+            dds::close(node, spinner, context).await;
+            break outcome;
         };
         let mut report = runtime.report();
         report.step_us = step_us;
         if let Some(path) = &args.report {
             write_report(&report, path)?;
         }
-        if let Some(Ok(_)) = outcome {
-            // Let the last inboxes reach the UAVs before the participant goes.
-            tokio::time::sleep(Duration::from_millis(300)).await;
-        }
-        if let Some(r) = link.recorder.take() {
+        if let Some(r) = recorder.take() {
             let n = r.finish()?;
             tracing::info!(messages = n, "recording written");
         }
-        drop(link);
-        drop(world);
-        dds::close(node, spinner, context).await;
         match outcome {
             Some(Ok(_)) => Ok(WorldOutcome::Completed(report)),
             Some(Err(e)) => Err(e),
@@ -167,6 +205,12 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         }
     })
 }
+
+/// How long a rebuilt participant waits for the other nodes to match it, at most, in seconds.
+const REJOIN_WAIT_S: u64 = 10;
+
+/// How often the world builds its participant again before it gives up.
+const MAX_REBUILDS: u32 = 20;
 
 /// Writes `report` as JSON to `path` atomically (a temporary file renamed over it), so that
 /// a crash leaves the previous whole report, never half of one.

@@ -114,7 +114,7 @@ impl DdsWatchdog {
             return std::future::pending().await;
         }
         loop {
-            tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
             if rustdds_threads() < self.threads {
                 return;
             }
@@ -131,12 +131,12 @@ impl DdsWatchdog {
 #[derive(Debug, Clone, Copy, thiserror::Error)]
 #[error(
     "the DDS threads of this process ended (RustDDS 0.15 stops them when a poll is \
-     interrupted, e.g. after SIGSTOP/SIGCONT); exiting with status 75 so that it is \
-     restarted into the mission"
+     interrupted, e.g. after SIGSTOP/SIGCONT)"
 )]
 pub struct DdsLost;
 
-/// The exit status for a node's error: [`EXIT_DDS_LOST`] when its DDS threads ended, else 1.
+/// The exit status for a node's error: [`EXIT_DDS_LOST`] when its DDS threads ended (the
+/// launch script then starts the node again), else 1.
 pub fn exit_status(e: &anyhow::Error) -> std::process::ExitCode {
     if e.chain().any(|c| c.is::<DdsLost>()) {
         std::process::ExitCode::from(EXIT_DDS_LOST)

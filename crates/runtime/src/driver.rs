@@ -54,6 +54,10 @@ pub enum Pace {
     },
 }
 
+/// How long the world waits for the next step's target positions once the UAVs have
+/// answered, whatever the pace.
+pub const TARGETS_GRACE: Duration = Duration::from_secs(5);
+
 /// How long the first step's tiles phase waits for every UAV, whatever the pace: a UAV that
 /// has just joined may not yet have matched the world's writers (discovery completes on each
 /// side on its own), and the world asks again until it answers.
@@ -203,11 +207,13 @@ pub async fn drive_observed(
         )
         .await;
         if !world.targets_ready() {
-            // The UAVs have answered or timed out; give the target simulation its own deadline.
+            // The UAVs have answered or timed out. The world cannot move without the targets'
+            // positions: give the target simulation its own grace (a restarted
+            // target_sim_node needs about a second to join again).
             collect(
                 world,
                 link,
-                pace.actions_until(start, tiles_end),
+                Instant::now() + TARGETS_GRACE,
                 &mut resend,
                 |w| w.targets_ready(),
                 |_, _| {},

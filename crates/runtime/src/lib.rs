@@ -205,8 +205,9 @@ pub struct WorldRuntime {
     incarnation: Vec<Option<u64>>,
     misses: Vec<Miss>,
     rejoins: Vec<Rejoin>,
-    /// Whether this step's inboxes have been made.
+    /// Whether this step's inboxes have been made, and each one made.
     relayed: bool,
+    inboxes: Vec<Option<InboxMsg>>,
     /// Target positions by step, when a separate target simulation provides them.
     external_targets: Option<BTreeMap<u32, Vec<(f64, f64)>>>,
     counters: Counters,
@@ -242,6 +243,7 @@ impl WorldRuntime {
             misses: Vec::new(),
             rejoins: Vec::new(),
             relayed: false,
+            inboxes: vec![None; m],
             external_targets: None,
             published_bytes: 0,
             counters: Counters {
@@ -308,6 +310,7 @@ impl WorldRuntime {
         let bytes = msg.payload_bytes();
         let incarnation = msg.incarnation;
         let sent_at = msg.step;
+        self.heard_from(msg.mission_id, msg.from_uav, incarnation, sent_at);
         let result = msg.into_delta(&self.ctx, step).and_then(|d| {
             self.ctx.current_step(d.step, step)?;
             let i = d.from as usize;
@@ -357,6 +360,20 @@ impl WorldRuntime {
         result
     }
 
+    /// A late answer of this mission's live process for `uav` shows it is alive, only slow:
+    /// it is waited for again from the next phase on (otherwise a UAV marked absent, whose
+    /// answers come after the world has moved on, would never be waited for again).
+    fn heard_from(&mut self, mission: u64, uav: u16, incarnation: u64, sent_at: u32) {
+        let i = usize::from(uav);
+        if mission == self.ctx.mission_id
+            && sent_at < self.world.step()
+            && i < self.absent.len()
+            && self.incarnation[i] == Some(incarnation)
+        {
+            self.absent[i] = false;
+        }
+    }
+
     /// The UAVs whose tiles of this step have not arrived.
     pub fn tiles_missing(&self) -> impl Iterator<Item = u16> + '_ {
         (0..self.tiles_in.len() as u16).filter(|&i| !self.tiles_in[i as usize])
@@ -376,11 +393,17 @@ impl WorldRuntime {
     }
 
     /// Phase 3: what `receiver` gets from each peer in range (strictly closer than d_c).
-    /// UAVs whose tiles are missing are counted once per step here, and marked absent.
+    /// UAVs whose tiles are missing are counted once per step here, and marked absent. Made
+    /// once per step: asked again (a driver that starts the step over after rebuilding its
+    /// transport), it is the same inbox, so that the action that acknowledges it
+    /// acknowledges what the UAV merged.
     pub fn relay_for(&mut self, receiver: u16) -> InboxMsg {
         let r = receiver as usize;
+        if let Some(inbox) = &self.inboxes[r] {
+            return inbox.clone();
+        }
         let step = self.world.step();
-        if r == 0 {
+        if !self.relayed {
             self.relayed = true;
             for (i, &seen) in self.tiles_in.iter().enumerate() {
                 if !seen {
@@ -411,12 +434,14 @@ impl WorldRuntime {
                 out.push(msg);
             }
         }
-        InboxMsg {
+        let inbox = InboxMsg {
             mission_id: self.ctx.mission_id,
             uav: receiver,
             step,
             deltas: out,
-        }
+        };
+        self.inboxes[r] = Some(inbox.clone());
+        inbox
     }
 
     /// Phase 4: a UAV's action for the next step. It also acknowledges that step's inbox to
@@ -426,6 +451,7 @@ impl WorldRuntime {
         let incarnation = msg.incarnation;
         let sent_at = msg.step;
         let now = self.world.step();
+        self.heard_from(msg.mission_id, msg.uav, incarnation, sent_at);
         let result = msg
             .into_action(&self.ctx, self.world.step())
             .and_then(|(uav, a)| {
@@ -546,6 +572,7 @@ impl WorldRuntime {
         self.actions.fill(None);
         self.tiles_in.fill(false);
         self.relayed = false;
+        self.inboxes.fill(None);
         true
     }
 
