@@ -5,18 +5,19 @@
 # time, whether the metrics equal the clean run's, and the misses; the ratio to the clean
 # lockstep run of the same batch.
 #
-#   bench/faults.sh [RUNS (default 3)] [STEPS (default 200)]
+#   bench/faults.sh [RUNS (default 3)] [STEPS (default 200)] [PACES (default "lockstep rt50")]
 # Loss is injected under every node ("all") or under one UAV ("uav_1"), from the start of the
 # mission (discovery runs clean; see the README's fault model).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-3}
 steps=${2:-200}
+paces=${3:-lockstep rt50}
 cargo build --release --locked -q -p world_node -p target_sim_node -p uav_node -p argus_netfault
 nodes_all=(world_node target_sim_node uav_0 uav_1 uav_2 uav_3 uav_4)
 printf '%-9s %-6s %-6s %4s %9s %9s %9s %9s %8s %7s\n' pace loss under run wall_ms steps/s p50_ms p99_ms same misses
 clean_eta=
-for pace in lockstep rt50; do
+for pace in $paces; do
   for setting in "0 none" "0.1 uav_1" "0.1 all" "0.3 uav_1" "0.3 all"; do
     read -r loss under <<<"$setting"
     for ((k = 1; k <= runs; k++)); do
@@ -41,7 +42,8 @@ PY
 )
       read -r wall sps p50 p99 eta misses <<<"$line"
       [[ $pace == lockstep && $under == none && -z $clean_eta ]] && clean_eta=$eta
-      same=$([[ $eta == "$clean_eta" ]] && echo yes || echo no)
+      same=-
+      [[ -n $clean_eta ]] && same=$([[ $eta == "$clean_eta" ]] && echo yes || echo no)
       printf '%-9s %-6s %-6s %4s %9s %9s %9s %9s %8s %7s\n' "$pace" "$loss" "$under" "$k" "$wall" "$sps" "$p50" "$p99" "$same" "$misses"
       rm -rf "$out"
     done

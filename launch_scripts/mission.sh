@@ -17,6 +17,11 @@
 #   --netns NAME      namespace name (default argus-<pid>); it is deleted at the end
 #   --host-network    run on the host network instead (real multi-host missions); then name
 #                     the interfaces with --interface IP (repeatable)
+#   --hosts K         K simulated hosts (launch_scripts/hosts.sh: K namespaces on one bridge,
+#                     each its own address): world_node and target_sim_node on host 0, the
+#                     UAVs spread over hosts 1..K-1 (K >= 2), every node on its host's address
+#   --partition H@STEP:SECONDS
+#                     with --hosts: cut host H's link at the world's step STEP for SECONDS
 #   --netfault NODE=SPEC
 #                     UDP faults under NODE's DDS (world_node, target_sim_node, uav_N):
 #                     SPEC as ARGUS_NETFAULT, e.g. loss=0.1,dup=0.1,delay_ms=20,jitter_ms=10,
@@ -45,6 +50,8 @@ out=
 bin_dir=target/release
 netns=argus-$$
 host=0
+hosts=0
+partitions=()
 interfaces=()
 world_opts=()
 netfaults=()
@@ -59,6 +66,8 @@ while [[ $# -gt 0 ]]; do
     --bin-dir) bin_dir=$2; shift 2 ;;
     --netns) netns=$2; shift 2 ;;
     --host-network) host=1; shift ;;
+    --hosts) hosts=$2; shift 2 ;;
+    --partition) partitions+=("$2"); shift 2 ;;
     --interface) interfaces+=(--interface "$2"); shift 2 ;;
     --netfault) netfaults+=("$2"); shift 2 ;;
     --netfault-during-join) netfault_join=1; shift ;;
@@ -68,6 +77,14 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 [[ "$uavs" =~ ^[0-9]+$ && "$uavs" -ge 1 ]] || { echo "mission.sh: --uavs = $uavs: must be an integer >= 1" >&2; exit 2; }
+if [[ $hosts != 0 ]]; then
+  [[ "$hosts" =~ ^[0-9]+$ && $hosts -ge 2 && $hosts -le 64 ]] || { echo "mission.sh: --hosts = $hosts: must be an integer in 2..=64" >&2; exit 2; }
+  [[ $host == 0 ]] || { echo "mission.sh: --hosts and --host-network exclude each other" >&2; exit 2; }
+fi
+for p in "${partitions[@]}"; do
+  [[ $hosts != 0 && "$p" =~ ^[0-9]+@[0-9]+:[0-9.]+$ && ${p%%@*} -lt $hosts ]] ||
+    { echo "mission.sh: --partition $p: expected H@STEP:SECONDS with --hosts, H below the number of hosts" >&2; exit 2; }
+done
 if [[ $host == 1 && ${#interfaces[@]} -eq 0 ]]; then
   echo "mission.sh: --host-network needs the interfaces named with --interface IP" >&2; exit 2
 fi
@@ -96,16 +113,28 @@ cleanup() {
   for p in "${pids[@]}"; do pkill -TERM -P "$p" 2>/dev/null || true; kill -TERM "$p" 2>/dev/null || true; done
   sleep 0.5
   for p in "${pids[@]}"; do pkill -KILL -P "$p" 2>/dev/null || true; kill -KILL "$p" 2>/dev/null || true; done
-  if [[ $host == 0 ]]; then "$here/netns.sh" delete "$netns" 2>/dev/null || true; fi
+  if [[ $hosts != 0 ]]; then "$here/hosts.sh" delete "$netns" 2>/dev/null || true
+  elif [[ $host == 0 ]]; then "$here/netns.sh" delete "$netns" 2>/dev/null || true; fi
 }
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
-if [[ $host == 0 ]]; then
+# The host (0-based, with --hosts) each node runs on.
+host_of() {
+  case "$1" in
+    world_node|target_sim_node) echo 0 ;;
+    *) local i=${1#uav_}; i=${i%%_*}; echo $(( 1 + i % (hosts - 1) )) ;;
+  esac
+}
+if [[ $hosts != 0 ]]; then
+  [[ ${#netns} -le 20 ]] || netns=argus-$(( $$ % 100000 ))
+  "$here/hosts.sh" create "$netns" "$hosts"
+  run_in() { local name=$1; shift; "$here/hosts.sh" exec "$netns" "$(host_of "$name")" "$@" --interface "$("$here/hosts.sh" ip "$(host_of "$name")")"; }
+elif [[ $host == 0 ]]; then
   "$here/netns.sh" create "$netns"
-  run_in() { "$here/netns.sh" exec "$netns" "$@"; }
+  run_in() { shift; "$here/netns.sh" exec "$netns" "$@"; }
 else
-  run_in() { "$@"; }
+  run_in() { shift; "$@"; }
 fi
 
 # The environment of NODE: the UDP fault library when --netfault names it.
@@ -126,11 +155,11 @@ start() { # name, command... (the world runs once; the others are restarted on s
   commands[$name]=$(printf '%q ' "$@")
   local envs; envs=$(node_env "$name")
   if [[ $name == world_node ]]; then
-    run_in env $envs "$@" >>"$out/$name.log" 2>&1 &
+    run_in "$name" env $envs "$@" >>"$out/$name.log" 2>&1 &
   else
     (
       while :; do
-        rc=0; run_in env $envs "$@" || rc=$?
+        rc=0; run_in "$name" env $envs "$@" || rc=$?
         [[ $rc == 75 ]] || exit $rc
         echo "mission.sh: $name lost its DDS threads; starting it again" >&2
       done
@@ -145,7 +174,8 @@ start() { # name, command... (the world runs once; the others are restarted on s
 node_pid() {
   local k p
   for k in "${!names[@]}"; do
-    if [[ "${names[$k]}" == "$1" ]]; then
+    # The node, or its latest restart (NODE_rSTEP).
+    if [[ "${names[$k]}" == "$1" || "${names[$k]}" == "$1"_r* ]]; then
       p=${pids[$k]}
       # supervisor subshell -> run_in (exec'd into the node)
       local child; child=$(pgrep -P "$p" | tail -n 1)
@@ -154,21 +184,31 @@ node_pid() {
   done | tail -n 1
 }
 
-run_fault() { # ACTION:NODE@STEP[:SECONDS]
+# The world's latest step, from its progress lines.
+world_step() { tail -c 8192 "$out/world_node.log" 2>/dev/null | grep -oE 'progress step=[0-9]+' | tail -n 1 | cut -d= -f2; }
+
+# Waits until the world has reached STEP; fails if the world ended first.
+wait_step() {
+  local s
+  while :; do
+    s=$(world_step)
+    [[ -n $s && $s -ge $1 ]] && return 0
+    kill -0 "$world_pid" 2>/dev/null || return 1
+    sleep 0.02
+  done
+}
+
+inject() { # ACTION:NODE@STEP[:SECONDS], now
   local spec=$1 action node step secs
   action=${spec%%:*}; spec=${spec#*:}
   node=${spec%%@*}; spec=${spec#*@}
   step=${spec%%:*}; secs=1
   [[ "$spec" == *:* ]] && secs=${spec#*:}
-  until grep -qE "progress step=$step( |\$)" "$out/world_node.log" 2>/dev/null; do
-    kill -0 "$world_pid" 2>/dev/null || return 0
-    sleep 0.02
-  done
   local pid; pid=$(node_pid "$node")
   echo "mission.sh: fault at step $step: $action $node (pid $pid)" >&2
   case "$action" in
     kill) kill -KILL "$pid" ;;
-    pause) kill -STOP "$pid"; sleep "$secs"; kill -CONT "$pid" ;;
+    pause) ( kill -STOP "$pid"; sleep "$secs"; kill -CONT "$pid" ) & ;;
     restart)
       kill -KILL "$pid"
       eval "start ${node}_r$step ${commands[$node]}"
@@ -176,8 +216,27 @@ run_fault() { # ACTION:NODE@STEP[:SECONDS]
   esac
 }
 
+partition() { # H@STEP:SECONDS, now
+  local h=${1%%@*} rest=${1#*@}; local step=${rest%%:*} secs=${rest#*:}
+  echo "mission.sh: partition at step $step: host $h cut off for $secs s" >&2
+  "$here/hosts.sh" link "$netns" "$h" down; sleep "$secs"; "$here/hosts.sh" link "$netns" "$h" up
+  echo "mission.sh: host $h connected again" >&2
+}
+
+# Every fault and partition in the order of their steps, from one process.
+schedule() {
+  local f p s
+  {
+    for f in "${faults[@]}"; do s=${f#*@}; echo "${s%%:*} fault $f"; done
+    for p in "${partitions[@]}"; do s=${p#*@}; echo "${s%%:*} partition $p"; done
+  } | sort -n | while read -r step kind spec; do
+    wait_step "$step" || return 0
+    if [[ $kind == fault ]]; then inject "$spec"; else partition "$spec" & fi
+  done
+}
+
 progress=()
-[[ ${#faults[@]} -gt 0 ]] && progress=(--progress-every 1)
+[[ ${#faults[@]} -gt 0 || ${#partitions[@]} -gt 0 ]] && progress=(--progress-every 1)
 start world_node "$bin_dir/world_node" --set "uavs=$uavs" --report "$out/report.json" "${progress[@]}" "${interfaces[@]}" "${world_opts[@]}"
 world_pid=${pids[0]}
 start target_sim_node "$bin_dir/target_sim_node" "${interfaces[@]}"
@@ -185,8 +244,9 @@ for ((i = 0; i < uavs; i++)); do
   start "uav_$i" "$bin_dir/uav_node" --id "$i" --policy "$policy" --exec "$exec_mode" "${interfaces[@]}"
 done
 where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
+[[ $hosts != 0 ]] && where="$hosts simulated hosts $netns-h0..$((hosts - 1)) on one bridge"
 echo "mission.sh: $uavs UAVs, policy $policy ($exec_mode), in $where, logs in $out" >&2
-for f in "${faults[@]}"; do run_fault "$f" 2>>"$out/faults.log" & done
+[[ ${#faults[@]} -gt 0 || ${#partitions[@]} -gt 0 ]] && { schedule 2>>"$out/faults.log" & }
 if [[ ${#netfaults[@]} -gt 0 && $netfault_join == 0 ]]; then
   ( until grep -q "the mission starts" "$out/world_node.log" 2>/dev/null; do
       kill -0 "$world_pid" 2>/dev/null || exit 0; sleep 0.01; done

@@ -15,6 +15,8 @@ fi
 
 # The distributed runtime runs every DDS process in a private network namespace (iproute2).
 command -v ip >/dev/null || need_apt+=(iproute2)
+# launch_scripts/mission.sh finds and signals node processes (pgrep, pkill) for --fault.
+command -v pgrep >/dev/null || need_apt+=(procps)
 
 if [ ${#need_apt[@]} -gt 0 ]; then
   if [ "$(id -u)" -ne 0 ]; then

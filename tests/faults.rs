@@ -9,6 +9,8 @@
 //! - a paused world_node builds its participant again and the mission goes on;
 //! - UDP loss (30%), delay, duplication and reordering under two UAVs leave a lockstep
 //!   mission equal to the in-process run, bit for bit;
+//! - three simulated hosts (namespaces on a bridge) give the single-host run bit for bit, and
+//!   a host cut off for a second costs its UAVs those steps and nobody else anything;
 //! - a lost target_sim_node fails the mission with a report over the steps actually run;
 //! - a killed world_node leaves a readable report up to a whole step, marked incomplete, and a
 //!   recording readable up to its last whole chunk.
@@ -169,6 +171,42 @@ fn lockstep_under_udp_loss_delay_duplication_and_reordering_equals_the_in_proces
             log.contains("netfault:"),
             "{uav} ran under the fault library: {log}"
         );
+    }
+}
+
+#[test]
+fn three_simulated_hosts_give_the_single_host_run_bit_for_bit() {
+    let (out, dir) = run("hosts", &["--hosts", "3"], &["--seed", "11"]);
+    let r = assert_completed(&out, &dir);
+    let policy: PolicyArg = "pamts".parse().unwrap();
+    let reference = Mission::run(r.config.clone(), &policy.load(Exec::Sample).unwrap()).unwrap();
+    assert_same_run(&r, &reference.tracks, &reference.metrics);
+    assert!(r.misses.is_empty(), "{:?}", r.misses);
+    // The world ran on host 0, UAV 1 on host 2 (the UAVs alternate over hosts 1 and 2).
+    let log = String::from_utf8_lossy(&out.stderr);
+    assert!(log.contains("3 simulated hosts"), "{log}");
+}
+
+#[test]
+fn a_partitioned_host_costs_its_uavs_the_steps_it_was_cut_off_and_nobody_else_anything() {
+    let (out, dir) = run(
+        "partition",
+        &["--hosts", "3", "--partition", "1@50:1"],
+        &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
+    );
+    let r = assert_completed(&out, &dir);
+    // Host 1 holds UAVs 0, 2 and 4: cut off for 1 s at 20 Hz, about 20 steps each. Out of
+    // that window, real time on a busy machine may still miss a late answer now and then
+    // (counted); a handful at most.
+    let outside: Vec<_> = r
+        .misses
+        .iter()
+        .filter(|m| !([0, 2, 4].contains(&m.uav) && (50..=80).contains(&m.step)))
+        .collect();
+    assert!(outside.len() <= 3, "{outside:?}: {:?}", r.counters);
+    for uav in [0, 2, 4] {
+        let n = r.counters.missed_actions[uav];
+        assert!((10..=30).contains(&n), "UAV {uav} missed {n} actions");
     }
 }
 

@@ -90,6 +90,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         // After the last inbox: answer repeats of it (the world resends until it has every
         // acknowledgement) for this long, then leave.
         let mut finished: Option<tokio::time::Instant> = None;
+        let mut mapped: Option<u32> = None;
         let linger = std::time::Duration::from_millis(1000);
         let outcome = loop {
             let until_idle = match finished {
@@ -124,7 +125,10 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                                 if let Err(e) = action.publish(out) {
                                     break Err(anyhow!("cannot publish the action: {e:?}"));
                                 }
-                                if viz_every > 0 && step.is_multiple_of(viz_every) {
+                                // Once per step: a repeated inbox gets its action again, not
+                                // another map.
+                                if viz_every > 0 && step.is_multiple_of(viz_every) && mapped != Some(step) {
+                                    mapped = Some(step);
                                     let grid = viz::recency_map(uav.agent().knowledge(), step, Time::now());
                                     if let Err(e) = map.publish(grid) {
                                         tracing::warn!("cannot publish the map: {e:?}");

@@ -90,7 +90,7 @@ impl Pace {
 /// When to send a phase's requests again to the UAVs that have not answered: the per-step
 /// topics are best-effort, so a lost sensing, tiles, inbox or action is recovered by the
 /// world asking again (the UAVs answer a repeat with their first answer). The first repeat
-/// waits four times the usual time a phase takes (at least [`Resend::MIN`]), each further
+/// waits three times the usual time a phase takes (at least [`Resend::MIN`]), each further
 /// one twice as long as the one before.
 #[derive(Clone, Copy, Debug)]
 struct Resend {
@@ -99,11 +99,11 @@ struct Resend {
 }
 
 impl Resend {
-    const MIN: Duration = Duration::from_millis(5);
+    const MIN: Duration = Duration::from_millis(1);
     const MAX: Duration = Duration::from_millis(100);
 
     fn first(&self) -> Duration {
-        Duration::from_secs_f64(4.0 * self.typical).clamp(Self::MIN, Self::MAX)
+        Duration::from_secs_f64(3.0 * self.typical).clamp(Self::MIN, Self::MAX)
     }
 
     fn learn(&mut self, took: Duration, resent: bool) {

@@ -36,8 +36,10 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 
 /// How far ahead of the world a target simulation may publish (steps); states further ahead
-/// are refused.
-pub const TARGET_LOOKAHEAD: u32 = 64;
+/// are refused. It publishes up to half of it ahead, so that a lost sample of its reliable
+/// topic, repaired at the writer's next heartbeat (100 ms), does not hold up the world even at
+/// 2000 steps/s.
+pub const TARGET_LOOKAHEAD: u32 = 512;
 
 /// What the world has refused or missed, by reason.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

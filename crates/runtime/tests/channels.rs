@@ -7,7 +7,7 @@ use argus_msgs::{InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, UavAction
 use argus_policies::PolicySpec;
 use argus_runtime::{
     drive, replay, Counters, Delivery, Incoming, Missed, MissionReport, Pace, TargetSimRuntime,
-    UavRuntime, WorldLink, WorldRuntime,
+    UavRuntime, WorldLink, WorldRuntime, TARGET_LOOKAHEAD,
 };
 use std::collections::VecDeque;
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -275,7 +275,7 @@ fn hostile_target_states_are_refused_and_counted() {
         .with_external_targets();
     let mut sim = TargetSimRuntime::new(&cfg, MISSION);
     let states = sim.states_ahead_of(0);
-    assert_eq!(states.len(), 32);
+    assert_eq!(states.len() as u32, (TARGET_LOOKAHEAD / 2).min(cfg.steps));
     let good = states[0].clone();
     let bad = |f: &dyn Fn(&mut argus_msgs::TargetStatesMsg)| {
         let mut m = good.clone();
@@ -283,11 +283,11 @@ fn hostile_target_states_are_refused_and_counted() {
         m
     };
     for m in [
-        bad(&|m| m.mission_id += 1), // foreign
-        bad(&|m| m.step = 0),        // the current step: already past
-        bad(&|m| m.step = 65),       // beyond the look-ahead
-        bad(&|m| m.x[3] = f64::NAN), // off the grid
-        bad(&|m| m.y.truncate(9)),   // wrong size
+        bad(&|m| m.mission_id += 1),             // foreign
+        bad(&|m| m.step = 0),                    // the current step: already past
+        bad(&|m| m.step = TARGET_LOOKAHEAD + 1), // beyond the look-ahead
+        bad(&|m| m.x[3] = f64::NAN),             // off the grid
+        bad(&|m| m.y.truncate(9)),               // wrong size
     ] {
         assert!(world.on_targets(m).is_err());
     }
