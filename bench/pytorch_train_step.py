@@ -1,4 +1,4 @@
-"""PyTorch CPU reference for the training benchmark: the paper's policy network (spec §5),
+"""PyTorch CPU reference for the training benchmark: the paper's policy network (docs/model.md §5),
 one PPO minibatch step (forward, clipped surrogate, backward, Adam), samples per second.
 
 Run by `cargo bench -p argus_nn --bench training`, which prints both figures side by side.

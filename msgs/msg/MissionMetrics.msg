@@ -1,4 +1,4 @@
-# Running mission figures after `step` (spec §7), over steps 1..step and normalised by
+# Running mission figures after `step` (docs/model.md §7), over steps 1..step and normalised by
 # `step` (all 0 at step 0); at the last step they are the mission's final figures.
 uint64 mission_id
 uint32 step

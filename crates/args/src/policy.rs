@@ -77,7 +77,7 @@ impl FromStr for PolicyArg {
     }
 }
 
-/// `--exec`: how an ONNX policy turns probabilities into actions (spec §5).
+/// `--exec`: how an ONNX policy turns probabilities into actions (docs/model.md §5).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, ValueEnum)]
 pub enum Exec {
     /// Sample from the probabilities.

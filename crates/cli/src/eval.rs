@@ -1,4 +1,4 @@
-//! `argus eval`: one policy over seeded episodes (spec §7).
+//! `argus eval`: one policy over seeded episodes (docs/model.md §7).
 
 use anyhow::Result;
 use argus_args::ScenarioArgs;

@@ -1,4 +1,4 @@
-//! `argus`: evaluate CMUOMMT policies and run the paper's sweeps (spec §7, §9).
+//! `argus`: evaluate CMUOMMT policies and run the paper's sweeps (docs/model.md §7, §9).
 //!
 //! ```text
 //! argus eval  --policy pamts|onnx:PATH [--exec sample|greedy] --episodes 50 [--scenario FILE] [--set key=value ...] [--seed S] [--json]

@@ -1,4 +1,4 @@
-//! `argus sweep`: the paper's Figs. 7-10 (spec §9) as a CSV and one plot per metric.
+//! `argus sweep`: the paper's Figs. 7-10 (docs/model.md §9) as a CSV and one plot per metric.
 
 use anyhow::{anyhow, bail, Context, Result};
 use argus_args::ScenarioArgs;

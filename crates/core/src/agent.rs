@@ -94,7 +94,7 @@ impl Agent {
         self.knowledge.merge_trusted(d, self.sensing.step);
     }
 
-    /// Writes o_t (spec §4) into `out` (`4 * crop * crop` floats).
+    /// Writes o_t (docs/model.md §4) into `out` (`4 * crop * crop` floats).
     pub fn observe(&self, out: &mut [f32]) {
         self.knowledge.write_observation(
             self.id,

@@ -1,4 +1,4 @@
-//! Mission configuration (spec §1, §6) and its validation.
+//! Mission configuration (docs/model.md §1, §6) and its validation.
 //!
 //! A configuration is parsed once (the CLI reads TOML into [`MissionConfig`] with unknown keys
 //! rejected) and validated once with [`MissionConfig::validate`]; every other part of the crate
@@ -15,7 +15,7 @@ pub const MAX_UAVS: u32 = 1024;
 /// Largest number of targets (ids travel as `u16`).
 pub const MAX_TARGETS: u32 = 4096;
 
-/// Field of view shape (spec §1, switch `fov`).
+/// Field of view shape (docs/model.md §1, switch `fov`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum FovShape {
@@ -26,7 +26,7 @@ pub enum FovShape {
     Square,
 }
 
-/// Target motion model (spec §1, switch `target_motion`).
+/// Target motion model (docs/model.md §1, switch `target_motion`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum TargetMotion {
@@ -38,7 +38,7 @@ pub enum TargetMotion {
     RandomWaypoint,
 }
 
-/// Reward weights lambda_1..lambda_5 of eq. 35 (spec §6).
+/// Reward weights lambda_1..lambda_5 of eqs. 29 and 31 (docs/model.md §6).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RewardWeights {
@@ -66,7 +66,7 @@ impl Default for RewardWeights {
     }
 }
 
-/// Everything that defines a mission. Defaults are the paper's (spec §1).
+/// Everything that defines a mission. Defaults are the paper's (docs/model.md §1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MissionConfig {
@@ -98,7 +98,7 @@ pub struct MissionConfig {
     pub fov: FovShape,
     /// Target motion model.
     pub target_motion: TargetMotion,
-    /// Reward weights (eq. 35).
+    /// Reward weights (eqs. 29 and 31).
     pub reward: RewardWeights,
     /// Mission seed: every random choice of an episode flows from it.
     pub seed: u64,
@@ -264,7 +264,7 @@ impl MissionConfig {
     }
 }
 
-/// Oldest sighting age (steps) the baselines of `spec/baselines.md` still act on.
+/// Oldest sighting age (steps) the baselines of `docs/baselines.md` still act on.
 pub const SIGHTING_AGE_LIMIT: u32 = 10;
 
 #[cfg(test)]

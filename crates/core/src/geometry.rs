@@ -150,7 +150,7 @@ pub struct Footprint {
 }
 
 impl Footprint {
-    /// The FOV of a configuration (spec §1).
+    /// The FOV of a configuration (docs/model.md §1).
     pub fn of(cfg: &MissionConfig) -> Self {
         Self::new(cfg.fov, cfg.sensing_range)
     }

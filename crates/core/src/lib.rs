@@ -1,5 +1,5 @@
 //! The domain model of CMUOMMT (cooperative multi-UAV observation of multiple moving targets)
-//! as normalised by `spec/cmuommt.md`: grid, FOV, targets, the four observation-history maps
+//! as `docs/model.md` describes it: grid, FOV, targets, the four observation-history maps
 //! as timestamps, their tiles and deltas, observation crops, reward, metrics, and an
 //! in-process simulator. No ROS, no async, no file I/O: the nodes and the trainer build on it.
 

@@ -1,4 +1,4 @@
-//! A UAV's observation-history maps as timestamps (spec §3), their tiles and deltas.
+//! A UAV's observation-history maps as timestamps (docs/model.md §3), their tiles and deltas.
 //!
 //! - MC (cell recency) is a dense grid of `step + 1` (`0` = never observed), partitioned into
 //!   [`TILE`] x [`TILE`] tiles. Each tile carries a version: the [`sense_version`] or
@@ -6,7 +6,8 @@
 //!   of a short array.
 //! - MU and MT are sighting tables: for each UAV (or target) id and each of the last `window`
 //!   steps, the cell where it was seen. An object is at one cell per step, so this holds exactly
-//!   the spec's "max step per (id, cell)" for every sighting young enough to matter.
+//!   the "max step per (id, cell)" of docs/model.md §3.3 for every sighting young enough to
+//!   matter.
 //!
 //! Everything merges by element-wise max, so merging is idempotent, commutative and
 //! associative. [`MapDelta`] is the one way a UAV learns from a peer.
@@ -642,7 +643,7 @@ impl Knowledge {
             .fold(0.0, f32::max)
     }
 
-    /// `min(sum over cells of the MT value, 1)` at step `t` (h_r1, eq. 31). Allocation-free:
+    /// `min(sum over cells of the MT value, 1)` at step `t` (h_r1, eq. 30). Allocation-free:
     /// sightings come newest first, so a cell counts once, through the first one met.
     pub fn target_value_sum_clipped(&self, t: u32, decay: u32) -> f64 {
         let mut sum = 0.0;
@@ -661,7 +662,7 @@ impl Knowledge {
         sum
     }
 
-    /// Writes the 4-channel crop centred on `centre` (spec §4) into `out`
+    /// Writes the 4-channel crop centred on `centre` (docs/model.md §4) into `out`
     /// (`4 * crop * crop` floats, NCHW for one sample).
     pub fn write_observation(&self, own: u16, centre: Cell, t: u32, p: ObsParams, out: &mut [f32]) {
         let c = p.crop as i32;

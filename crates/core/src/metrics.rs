@@ -1,4 +1,4 @@
-//! Mission metrics (spec §7, eqs. 2-5) and their aggregation over episodes.
+//! Mission metrics (docs/model.md §7, eqs. 2-5) and their aggregation over episodes.
 
 use serde::{Deserialize, Serialize};
 

@@ -47,7 +47,7 @@ impl AgentView<'_> {
         Action::all().filter(|&a| self.is_valid(a))
     }
 
-    /// Writes o_t (spec §4) into `out` (`4 * crop * crop` floats).
+    /// Writes o_t (docs/model.md §4) into `out` (`4 * crop * crop` floats).
     pub fn write_observation(&self, out: &mut [f32]) {
         let p = ObsParams::of(self.config);
         self.knowledge
@@ -77,7 +77,8 @@ where
     }
 }
 
-/// How a learned policy turns action probabilities into an action (spec §5, switch `exec`).
+/// How a learned policy turns action probabilities into an action (docs/model.md §5, switch
+/// `exec`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ActionSelection {

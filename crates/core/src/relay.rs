@@ -2,8 +2,8 @@
 //! receiver exactly the tiles it has not yet received from each in-range peer.
 //!
 //! A receiver's maps only grow, so the tiles it has acknowledged from a peer are already
-//! dominated; sending the rest makes every merge equal the spec's full-map merge at delta
-//! bandwidth. What was sent counts only once the receiver acknowledges it
+//! dominated; sending the rest makes every merge equal the full-map merge (docs/model.md §3.5)
+//! at delta bandwidth. What was sent counts only once the receiver acknowledges it
 //! ([`Relay::acknowledge`]): a lost or unanswered delivery is sent again, and merging by max
 //! makes the repeat harmless. A receiver that restarted with empty maps is forgotten
 //! ([`Relay::forget_receiver`]) and gets everything its peers hold.

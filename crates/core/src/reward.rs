@@ -1,5 +1,5 @@
-//! The per-UAV reward of eqs. 28-35 (spec §6). Pure functions of the terms' inputs, so that
-//! each term can be checked by hand; [`crate::sim::Mission`] gathers the inputs.
+//! The per-UAV reward of eqs. 28-35 (docs/model.md §6). Pure functions of the terms' inputs,
+//! so that each term can be checked by hand; [`crate::sim::Mission`] gathers the inputs.
 
 use crate::config::RewardWeights;
 
@@ -23,7 +23,7 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
-    /// r = sum of the weighted tracking and exploration terms, plus r3 and r4 (eq. 35).
+    /// r = sum of the weighted tracking and exploration terms, plus r3 and r4 (eqs. 28-35).
     pub fn total(&self, w: &RewardWeights) -> f64 {
         w.local_tracking * self.local_tracking
             + w.global_tracking * self.global_tracking

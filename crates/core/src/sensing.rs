@@ -3,7 +3,7 @@
 
 use crate::geometry::Cell;
 
-/// What one UAV senses at one step (spec §2, step 4). Buffers are reused between steps.
+/// What one UAV senses at one step (docs/model.md §2, step 4). Buffers are reused between steps.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Sensing {
     /// The step.

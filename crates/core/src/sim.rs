@@ -1,6 +1,6 @@
 //! The in-process simulator: one [`World`], one [`Agent`] per UAV and a [`Relay`] wired
-//! together in the step order of spec §2, and a vectorized form that steps many episodes at
-//! once (rayon across episodes) into one observation buffer.
+//! together in the step order of docs/model.md §2, and a vectorized form that steps many
+//! episodes at once (rayon across episodes) into one observation buffer.
 
 use crate::agent::Agent;
 use crate::config::{ConfigError, MissionConfig};
@@ -33,7 +33,7 @@ pub struct Mission {
 }
 
 impl Mission {
-    /// Resets a mission (spec §2, t = 0: place, sense, merge).
+    /// Resets a mission (docs/model.md §2, t = 0: place, sense, merge).
     pub fn new(config: MissionConfig) -> Result<Self, ConfigError> {
         config.validate()?;
         let config = Arc::new(config);
@@ -106,8 +106,8 @@ impl Mission {
         &self.rewards
     }
 
-    /// Spec §2 steps 4 (agents' side) and 5: every agent takes its sensing and publishes; then
-    /// every agent merges what the relay hands it from each in-range peer.
+    /// docs/model.md §2 steps 4 (agents' side) and 5: every agent takes its sensing and
+    /// publishes; then every agent merges what the relay hands it from each in-range peer.
     fn sense_and_merge(&mut self) {
         for &i in &self.order {
             self.world.sensing(i, &mut self.sensing);
@@ -129,7 +129,7 @@ impl Mission {
         }
     }
 
-    /// Runs one step (spec §2, steps 2-7 for the given actions); rewards are then in
+    /// Runs one step (docs/model.md §2, steps 2-7 for the given actions); rewards are then in
     /// [`Self::rewards`].
     pub fn step(&mut self, actions: &[Action]) {
         self.world.advance(actions);

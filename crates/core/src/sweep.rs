@@ -1,4 +1,4 @@
-//! The paper's evaluation sweeps (spec §9, Figs. 7-10) as pure data.
+//! The paper's evaluation sweeps (docs/model.md §9, Figs. 7-10) as pure data.
 //!
 //! Each [`Figure`] varies one parameter of an otherwise default [`MissionConfig`] over five
 //! values; [`Figure::apply`] writes a value into a configuration. Running the episodes and

@@ -1,4 +1,5 @@
-//! The moving targets (spec §1): continuous positions, constant speeds, two motion models.
+//! The moving targets (docs/model.md §1): continuous positions, constant speeds, two motion
+//! models.
 
 use crate::config::{MissionConfig, TargetMotion};
 use crate::geometry::{Cell, Grid};

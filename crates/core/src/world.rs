@@ -1,5 +1,5 @@
 //! The world: the truth of a mission (UAV positions, targets, global stamps), its clock, and
-//! what each UAV senses and who can talk to whom. It also scores the mission (spec §7).
+//! what each UAV senses and who can talk to whom. It also scores the mission (docs/model.md §7).
 
 use crate::config::MissionConfig;
 use crate::geometry::{Action, Cell, Footprint, Grid};
@@ -105,7 +105,7 @@ impl World {
         i != j && (self.uav_cells[i].dist2(self.uav_cells[j]) as f64) < self.comm_range2
     }
 
-    /// Advances one step (spec §2, steps 2-4): UAVs move, targets move, sensing.
+    /// Advances one step (docs/model.md §2, steps 2-4): UAVs move, targets move, sensing.
     /// `actions[i]` is UAV `i`'s action; a move off the grid leaves it in place, flagged.
     pub fn advance(&mut self, actions: &[Action]) {
         self.move_uavs(actions);

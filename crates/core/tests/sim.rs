@@ -155,7 +155,7 @@ fn stepping_uavs_in_another_order_changes_nothing() {
 #[test]
 fn relayed_deltas_equal_the_full_map_merge() {
     // Reference: every step each UAV takes the element-wise max with the full pre-merge maps
-    // of its neighbours (spec §2 step 5), with no relay and no versions.
+    // of its neighbours (docs/model.md §2 step 5), with no relay and no versions.
     let cfg = small(11);
     let mut mission = Mission::new(cfg.clone()).unwrap();
     let cfg = Arc::new(cfg);

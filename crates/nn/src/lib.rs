@@ -1,5 +1,5 @@
-//! The paper's network (spec §5) on the CPU: forward, backward and Adam, over `matrixmultiply`'s
-//! SGEMM kernels.
+//! The paper's network (docs/model.md §5) on the CPU: forward, backward and Adam, over
+//! `matrixmultiply`'s SGEMM kernels.
 //!
 //! `Conv2d(4->4, 2x2, stride 1) + ReLU -> flatten 1600 -> Linear 200 + ReLU -> Linear 200 +
 //! ReLU -> Linear out`. The policy uses `out = 9` (softmax applied by the caller, or inside the

@@ -1,4 +1,4 @@
-//! Writes an [`argus_nn::Net`] as an ONNX model (spec §5).
+//! Writes an [`argus_nn::Net`] as an ONNX model (docs/model.md §5).
 //!
 //! Graph: `Conv(4->4, 2x2, stride 1, no pad) -> Relu -> Flatten(axis 1) -> Gemm(transB) 1600->200
 //! -> Relu -> Gemm 200->200 -> Relu -> Gemm 200->out [-> Softmax(axis 1)]`, weights as

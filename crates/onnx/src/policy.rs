@@ -44,7 +44,7 @@ impl Policy for OnnxPolicy {
 pub struct OnnxPolicyFactory {
     /// The shared model.
     pub model: Arc<OnnxModel>,
-    /// How probabilities become actions (spec §5, `exec`).
+    /// How probabilities become actions (docs/model.md §5, `exec`).
     pub selection: ActionSelection,
 }
 

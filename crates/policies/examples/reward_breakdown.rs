@@ -1,5 +1,6 @@
-//! Mean per-UAV episode return, term by term (spec §6), of each baseline at the defaults: what
-//! the paper's reward pays for. `cargo run --release -p argus_policies --example reward_breakdown`
+//! Mean per-UAV episode return, term by term (docs/model.md §6), of each baseline at the
+//! defaults: what the paper's reward pays for.
+//! `cargo run --release -p argus_policies --example reward_breakdown`
 use argus_core::{Action, Mission, MissionConfig, PolicyFactory};
 use argus_policies::PolicySpec;
 

@@ -1,5 +1,5 @@
 //! A-CMOMMT (weighted local force vectors, Parker 2002) and P-CMOMMT (its entropy-weighted
-//! variant, Ding et al. 2006) as `spec/baselines.md` reads them. Both use the UAV's own
+//! variant, Ding et al. 2006) as `docs/baselines.md` (§3, §4) reads them. Both use the UAV's own
 //! sensing only: no communication, so the communication range has no effect on them.
 
 use argus_core::{Action, AgentView, Cell, MissionConfig, Policy, Rng};
@@ -7,7 +7,7 @@ use rand::Rng as _;
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 
-/// Force-field parameters (cells). Defaults are the spec's, for `d_s = 5`.
+/// Force-field parameters (cells). Defaults as in docs/baselines.md §3.1, for `d_s = 5`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CmommtParams {
     /// Below this distance a target repels (too close).

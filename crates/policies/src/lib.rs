@@ -1,6 +1,7 @@
 //! Policies that choose a UAV's move from its own local knowledge ([`argus_core::AgentView`]):
-//! the paper's baselines as `spec/baselines.md` reads them, each with its parameters in one
-//! struct whose defaults are the spec's. [`PolicySpec`] names them for the command line.
+//! the paper's baselines as `docs/baselines.md` reads them, each with its parameters in one
+//! struct whose defaults are the ones given there. [`PolicySpec`] names them for the command
+//! line.
 
 pub mod acmommt;
 pub mod pamts;

@@ -1,5 +1,5 @@
 //! PAMTS (profit-driven adaptive moving-target search, Li et al. 2019) as
-//! `spec/baselines.md` reads it. It assumes the number of targets N is known, and uses what
+//! `docs/baselines.md` (§5) reads it. It assumes the number of targets N is known, and uses what
 //! comes from neighbours in communication range: their merged maps and their positions.
 
 use crate::random::step_towards;
@@ -7,7 +7,7 @@ use argus_core::config::SIGHTING_AGE_LIMIT;
 use argus_core::{Action, AgentView, Cell, Policy, Rng};
 use rand::Rng as _;
 
-/// PAMTS parameters. Defaults are the spec's.
+/// PAMTS parameters. Defaults as in docs/baselines.md §5.1.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PamtsParams {
     /// Oldest sighting age (steps) that still makes a target owned and profitable.

@@ -1,4 +1,4 @@
-//! The Random baseline (`spec/baselines.md`, Random).
+//! The Random baseline (`docs/baselines.md` §2, Random).
 
 use argus_core::{Action, AgentView, Cell, Policy, Rng};
 use rand::Rng as _;

@@ -1,5 +1,5 @@
-//! The spec's sanity check and the paper's qualitative claims at the defaults, 50 episodes
-//! per point (spec §9).
+//! The sanity check and the paper's qualitative claims of docs/model.md §9, at the defaults,
+//! 50 episodes per point.
 
 use argus_core::{evaluate, MetricsSummary, MissionConfig};
 use argus_policies::PolicySpec;

@@ -91,11 +91,14 @@ impl Pace {
 /// topics are best-effort, so a lost sensing, tiles, inbox or action is recovered by the
 /// world asking again (the UAVs answer a repeat with their first answer). The first repeat
 /// waits three times the usual time a phase takes (at least [`Resend::MIN`]), each further
-/// one twice as long as the one before.
+/// one twice as long as the one before. Where most phases have needed a repeat lately (a lossy
+/// network), every request goes out twice from the start.
 #[derive(Clone, Copy, Debug)]
 struct Resend {
     /// Smoothed time a phase took to complete when nothing was lost, in seconds.
     typical: f64,
+    /// Smoothed share of the phases that needed a repeat.
+    lossy: f64,
 }
 
 impl Resend {
@@ -106,10 +109,23 @@ impl Resend {
         Duration::from_secs_f64(3.0 * self.typical).clamp(Self::MIN, Self::MAX)
     }
 
+    /// How many copies of each request to send.
+    fn copies(&self) -> usize {
+        if self.lossy > Self::LOSSY {
+            2
+        } else {
+            1
+        }
+    }
+
+    /// The share of phases needing a repeat above which requests go out twice.
+    const LOSSY: f64 = 0.15;
+
     fn learn(&mut self, took: Duration, resent: bool) {
         if !resent {
             self.typical = 0.8 * self.typical + 0.2 * took.as_secs_f64();
         }
+        self.lossy = 0.9 * self.lossy + 0.1 * f64::from(u8::from(resent));
     }
 }
 
@@ -128,7 +144,7 @@ pub enum MissionError {
 /// the relayed inboxes, the actions (phase 4), then the world advances and the figures are
 /// published. At the last step the UAVs still sense and exchange tiles, as in the in-process
 /// simulator, and their final answer only acknowledges the last inbox. Requests not answered
-/// in time are sent again (see [`Resend`]). Refused messages are counted by the runtime and
+/// in time are sent again (a lossy network: each twice). Refused messages are counted by the runtime and
 /// change nothing. Returns each step's wall time (sensing sent to world advanced) in
 /// microseconds.
 pub async fn drive(
@@ -151,12 +167,18 @@ pub async fn drive_observed(
 ) -> Result<(), MissionError> {
     link.send_metrics(world.metrics_msg());
     link.observe(world);
-    let mut resend = Resend { typical: 0.001 };
+    let mut resend = Resend {
+        typical: 0.001,
+        lossy: 0.0,
+    };
     loop {
         let start = Instant::now();
         let sensing = world.sensing();
+        let copies = resend.copies();
         for s in &sensing {
-            link.send_sensing(s.clone());
+            for _ in 0..copies {
+                link.send_sensing(s.clone());
+            }
         }
         collect(
             world,
@@ -166,7 +188,9 @@ pub async fn drive_observed(
             |w| w.all_tiles_in(),
             |w, link| {
                 for i in w.tiles_missing() {
-                    link.send_sensing(sensing[i as usize].clone());
+                    for _ in 0..copies {
+                        link.send_sensing(sensing[i as usize].clone());
+                    }
                 }
             },
         )
@@ -175,12 +199,17 @@ pub async fn drive_observed(
         let inboxes: Vec<InboxMsg> = (0..world.config().uavs as u16)
             .map(|r| world.relay_for(r))
             .collect();
+        let copies = resend.copies();
         for inbox in &inboxes {
-            link.send_inbox(inbox.clone());
+            for _ in 0..copies {
+                link.send_inbox(inbox.clone());
+            }
         }
         let resend_inboxes = |w: &WorldRuntime, link: &mut _| {
             for i in w.actions_missing() {
-                WorldLink::send_inbox(link, inboxes[i as usize].clone());
+                for _ in 0..copies {
+                    WorldLink::send_inbox(link, inboxes[i as usize].clone());
+                }
             }
         };
         let until = pace.actions_until(start, tiles_end);

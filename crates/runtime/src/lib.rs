@@ -1,7 +1,7 @@
 //! The distributed runtime's protocol, independent of the transport: what `world_node` and
 //! each `uav_node` do with the wire messages of `argus_msgs`, step by step, in lockstep.
 //!
-//! One step `t` (spec §2) exchanges, in this order:
+//! One step `t` (docs/model.md §2) exchanges, in this order:
 //! 1. world -> each UAV: its [`SensingMsg`] of step `t`;
 //! 2. each UAV -> world: its [`MapTilesMsg`] (what changed in its maps since its last publish);
 //! 3. world -> each UAV: the tiles it has not yet received from each peer in range (the relay);

@@ -329,8 +329,8 @@ fn the_replay_of_no_misses_is_the_in_process_simulator() {
 
 /// Lockstep in one thread: UAV 2's process dies after step `die` and a new incarnation starts
 /// at step `back`. From the rejoin on, its merged maps must equal those of a fresh agent
-/// that, at every step, merges the whole maps of every peer in range (the spec's full-map
-/// merge), cell by cell.
+/// that, at every step, merges the whole maps of every peer in range (the full-map merge of
+/// docs/model.md §3.5), cell by cell.
 #[test]
 fn a_restarted_uav_recovers_what_its_peers_hold() {
     use argus_core::geometry::Footprint;

@@ -1,4 +1,4 @@
-//! PPO for the CMUOMMT policy, read like the paper's Algorithm 1 (spec §8, Table 1).
+//! PPO for the CMUOMMT policy, read like the paper's Algorithm 1 (docs/model.md §8, Table 1).
 //!
 //! One shared policy drives every UAV (centralized training, decentralized execution): each
 //! update collects `envs` whole episodes from the vectorized simulator, pools the transitions
@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// PPO hyperparameters. Defaults are the paper's Table 1 (and spec §8).
+/// PPO hyperparameters. Defaults are the paper's Table 1 (and docs/model.md §8).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PpoConfig {
