@@ -11,7 +11,8 @@ pub fn repo() -> &'static Path {
 }
 
 /// Where cargo put the node binaries of this build: the profile folder above this test's
-/// `deps/`. `cargo test --workspace` builds them (they are other packages of the workspace).
+/// `deps/`. They are other packages of the workspace, which `cargo test` does not build as
+/// binaries: `scripts/test.sh` runs `cargo build --workspace` first.
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("the test binary's path");
     let dir = exe
@@ -22,8 +23,8 @@ pub fn bin_dir() -> PathBuf {
     for node in ["world_node", "target_sim_node", "uav_node"] {
         assert!(
             dir.join(node).is_file(),
-            "{node} is not built in {}: run the system tests with `cargo test --workspace`, \
-             or `cargo build -p world_node -p target_sim_node -p uav_node` first",
+            "{node} is not built in {}: run scripts/test.sh, or \
+             `cargo build -p world_node -p target_sim_node -p uav_node` first",
             dir.display()
         );
     }
