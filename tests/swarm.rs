@@ -432,3 +432,43 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
     assert_eq!(recorded.len(), 41);
     assert_eq!(recorded, reference, "frames from the recording");
 }
+
+#[test]
+fn node_options_out_of_range_are_refused_up_front_naming_the_option() {
+    // None of these gets as far as a DDS participant, so no namespace is needed.
+    let cases: [(&str, &[&str], &str); 6] = [
+        (
+            "world_node",
+            &["--join-timeout-s", "18446744073709551615"],
+            "--join-timeout-s",
+        ),
+        ("world_node", &["--deadline-ms", "0"], "--deadline-ms"),
+        ("world_node", &["--rate-hz", "1e-300"], "--rate-hz = 0.000"),
+        (
+            "world_node",
+            &["--report", "/nonexistent/dir/report.json"],
+            "cannot write",
+        ),
+        (
+            "world_node",
+            &["--set", "uav_decay=4294967295"],
+            "uav_decay",
+        ),
+        (
+            "uav_node",
+            &["--id", "0", "--idle-timeout-s", "0"],
+            "--idle-timeout-s",
+        ),
+    ];
+    for (node, args, needle) in cases {
+        let out = Command::new(bin(node)).args(args).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{node} {args:?} was accepted");
+        assert_ne!(
+            out.status.code(),
+            Some(101),
+            "{node} {args:?} panicked: {stderr}"
+        );
+        assert!(stderr.contains(needle), "{node} {args:?}: {stderr}");
+    }
+}

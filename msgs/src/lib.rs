@@ -443,12 +443,13 @@ impl UavActionMsg {
     pub fn into_action(self, ctx: &WireContext, step: u32) -> Result<(u16, Action), WireError> {
         ctx.mission(self.mission_id)?;
         ctx.uav("uav", self.uav)?;
-        ctx.current_step(self.step, step)?;
+        // A bad index is malformed whatever its step.
         let action = Action::from_index(usize::from(self.action)).ok_or(WireError::Field {
             field: "action",
             value: self.action.to_string(),
             allowed: format!("an action index in 0..{}", Action::COUNT),
         })?;
+        ctx.current_step(self.step, step)?;
         Ok((self.uav, action))
     }
 }
@@ -646,6 +647,13 @@ mod tests {
             .is_err());
         assert!(UavActionMsg { uav: 5, ..a }.into_action(&ctx, 9).is_err());
         assert!(a.into_action(&ctx, 10).is_err(), "stale");
+        let bad_and_stale = UavActionMsg { action: 9, ..a }
+            .into_action(&ctx, 10)
+            .unwrap_err();
+        assert!(
+            bad_and_stale.to_string().contains("action"),
+            "{bad_and_stale}"
+        );
         let t = TargetStatesMsg {
             mission_id: 77,
             step: 1,

@@ -37,13 +37,14 @@ pub struct WorldArgs {
     pub mission_id: Option<u64>,
     /// Lockstep: the longest a phase waits for the UAVs, in milliseconds. A UAV that misses it
     /// stays in place, is counted, and is not waited for until it is heard from again.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..=600_000))]
     pub deadline_ms: u64,
-    /// Real-time mode: one step every 1/RATE seconds instead of lockstep.
+    /// Real-time mode: one step every 1/RATE seconds instead of lockstep (RATE in
+    /// [0.001, 10000]).
     #[arg(long, value_name = "RATE")]
     pub rate_hz: Option<f64>,
     /// How long to wait for target_sim_node and every uav_node to join, in seconds.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     pub join_timeout_s: u64,
     /// Write the report (metrics, counters, tracks, relay record) as JSON here.
     #[arg(long)]
@@ -66,18 +67,13 @@ pub struct WorldArgs {
 impl WorldArgs {
     fn pace(&self) -> Result<Pace> {
         match self.rate_hz {
-            None => {
-                if self.deadline_ms == 0 {
-                    bail!("--deadline-ms = 0: must be at least 1");
-                }
-                Ok(Pace::Lockstep {
-                    deadline: Duration::from_millis(self.deadline_ms),
-                })
-            }
-            Some(r) if r.is_finite() && r > 0.0 && r <= 10_000.0 => Ok(Pace::RealTime {
+            None => Ok(Pace::Lockstep {
+                deadline: Duration::from_millis(self.deadline_ms),
+            }),
+            Some(r) if (0.001..=10_000.0).contains(&r) => Ok(Pace::RealTime {
                 period: Duration::from_secs_f64(1.0 / r),
             }),
-            Some(r) => bail!("--rate-hz = {r}: must be in (0, 10000]"),
+            Some(r) => bail!("--rate-hz = {r}: must be in [0.001, 10000]"),
         }
     }
 }
@@ -104,6 +100,10 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         }
         let uavs = config.uavs as u16;
         let mut runtime = WorldRuntime::new(config, mission_id)?.with_external_targets();
+        // An unwritable report path fails now, not after the whole mission.
+        if let Some(path) = &args.report {
+            write_report(&runtime.report(), path)?;
+        }
         let mut step_us = Vec::new();
         let mut checkpoint = Checkpoint::new(args.report.as_deref());
         let mut rebuilds = 0;

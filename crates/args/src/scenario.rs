@@ -29,8 +29,7 @@ impl ScenarioArgs {
     pub fn load(&self) -> Result<MissionConfig> {
         let mut table = Table::new();
         if let Some(path) = &self.scenario {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read scenario file {}", path.display()))?;
+            let text = read_limited(path, MAX_SCENARIO_BYTES)?;
             // Deserializing the original text reports type errors at their line in the file.
             toml::from_str::<MissionConfig>(&text)
                 .with_context(|| format!("in scenario file {}", path.display()))?;
@@ -48,6 +47,30 @@ impl ScenarioArgs {
         config.validate()?;
         Ok(config)
     }
+}
+
+/// The largest scenario file read (a scenario is a few hundred bytes).
+pub const MAX_SCENARIO_BYTES: u64 = 1 << 20;
+
+/// Reads the UTF-8 text of `path`, refusing more than `limit` bytes (a device such as
+/// `/dev/zero` would otherwise be read until memory runs out).
+fn read_limited(path: &std::path::Path, limit: u64) -> Result<String> {
+    use std::io::Read as _;
+    let file = std::fs::File::open(path)
+        .with_context(|| format!("cannot read scenario file {}", path.display()))?;
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .with_context(|| format!("cannot read scenario file {}", path.display()))?;
+    if bytes.len() as u64 > limit {
+        bail!(
+            "scenario file {}: larger than {} bytes, the most a scenario may have",
+            path.display(),
+            limit
+        );
+    }
+    String::from_utf8(bytes)
+        .map_err(|_| anyhow!("scenario file {}: not UTF-8 text", path.display()))
 }
 
 /// Applies one `key=value` override to `table` and checks that the result still deserializes.
@@ -105,6 +128,16 @@ mod tests {
             ..Default::default()
         }
         .load()
+    }
+
+    #[test]
+    fn endless_or_huge_scenario_files_are_refused() {
+        let args = ScenarioArgs {
+            scenario: Some("/dev/zero".into()),
+            ..Default::default()
+        };
+        let e = format!("{:#}", args.load().unwrap_err());
+        assert!(e.contains("larger than 1048576 bytes"), "{e}");
     }
 
     #[test]

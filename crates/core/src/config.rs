@@ -14,6 +14,8 @@ pub const MAX_STEPS: u32 = u16::MAX as u32 - 1;
 pub const MAX_UAVS: u32 = 1024;
 /// Largest number of targets (ids travel as `u16`).
 pub const MAX_TARGETS: u32 = 4096;
+/// The most memory a mission's maps may need ([`MissionConfig::memory_estimate`]).
+pub const MAX_MISSION_BYTES: u64 = 8 << 30;
 
 /// Field of view shape (docs/model.md §1, switch `fov`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -208,14 +210,17 @@ impl MissionConfig {
             self.comm_range,
             || "must be a finite number >= 0".into(),
         )?;
-        check(self.uav_decay >= 1, "uav_decay", self.uav_decay, || {
-            "must be >= 1".into()
-        })?;
         check(
-            self.target_decay >= 1,
+            (1..=MAX_STEPS).contains(&self.uav_decay),
+            "uav_decay",
+            self.uav_decay,
+            || format!("must be in 1..={MAX_STEPS}"),
+        )?;
+        check(
+            (1..=MAX_STEPS).contains(&self.target_decay),
             "target_decay",
             self.target_decay,
-            || "must be >= 1".into(),
+            || format!("must be in 1..={MAX_STEPS}"),
         )?;
         check(
             self.crop >= 1 && self.crop % 2 == 1 && self.crop <= 2 * MAX_GRID_SIDE + 1,
@@ -247,7 +252,43 @@ impl MissionConfig {
         for (field, w) in weights {
             check(w.is_finite(), field, w, || "must be a finite number".into())?;
         }
+        let need = self.memory_estimate();
+        check(
+            need <= MAX_MISSION_BYTES,
+            "uavs, grid_length, grid_width, targets, uav_decay, target_decay",
+            format!(
+                "{} UAVs, {} x {} cells, {} targets, decays {} and {}",
+                self.uavs,
+                self.grid_length,
+                self.grid_width,
+                self.targets,
+                self.uav_decay,
+                self.target_decay
+            ),
+            || {
+                format!(
+                    "need about {:.1} GiB for the maps, at most {} GiB: fewer UAVs, a smaller \
+                     grid or shorter decays",
+                    need as f64 / f64::from(1u32 << 30),
+                    MAX_MISSION_BYTES >> 30
+                )
+            },
+        )?;
         Ok(())
+    }
+
+    /// Bytes the maps of one in-process mission need, roughly: every UAV's maps and the relay's
+    /// mirror of them (MC as `u16` stamps in 8x8 tiles with versions, MU and MT as sighting
+    /// tables of `sighting_window` rows), and the world's global stamps. A distributed mission
+    /// spreads the same over its processes.
+    pub fn memory_estimate(&self) -> u64 {
+        let tiles =
+            u64::from(self.grid_length.div_ceil(8)) * u64::from(self.grid_width.div_ceil(8));
+        let mc = tiles * (64 * 2 + 4);
+        let window = u64::from(self.sighting_window());
+        let table = |ids: u64| window * (8 + 8 * ids.div_ceil(64).max(1) + 8 * ids);
+        let knowledge = mc + table(u64::from(self.uavs)) + table(u64::from(self.targets));
+        (2 * u64::from(self.uavs) + 1) * knowledge
     }
 
     /// Number of cells, C_L * C_W.
@@ -301,6 +342,29 @@ mod tests {
         assert_eq!(err(|c| c.crop = 20).field, "crop");
         assert_eq!(err(|c| c.steps = 0).field, "steps");
         assert_eq!(err(|c| c.steps = 70_000).field, "steps");
+        assert_eq!(err(|c| c.uav_decay = u32::MAX).field, "uav_decay");
+        let huge = err(|c| {
+            c.grid_length = 4096;
+            c.grid_width = 4096;
+            c.uavs = 1024;
+        });
+        assert!(
+            huge.field.contains("uavs") && huge.field.contains("grid_length"),
+            "{huge}"
+        );
+        assert!(huge.allowed.contains("GiB"), "{huge}");
+        // The paper's largest sweep point fits easily.
+        let big = MissionConfig {
+            grid_length: 125,
+            grid_width: 125,
+            uavs: 20,
+            ..MissionConfig::default()
+        };
+        assert!(
+            big.memory_estimate() < 64 << 20,
+            "{}",
+            big.memory_estimate()
+        );
         assert_eq!(err(|c| c.turn_probability = 1.5).field, "turn_probability");
         assert_eq!(err(|c| c.comm_range = -1.0).field, "comm_range");
         assert_eq!(err(|c| c.uav_decay = 0).field, "uav_decay");

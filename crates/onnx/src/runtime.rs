@@ -183,7 +183,7 @@ impl fmt::Debug for OnnxModel {
 impl OnnxModel {
     /// Loads the model at `path` (initialising the runtime with [`init_runtime`]`(None)` if
     /// needed) with one intra-op and one inter-op thread and no spinning, and checks its input
-    /// and output names, types and shapes.
+    /// and output names, types and shapes, and that its outputs are distributions.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, Error> {
         let path = path.as_ref();
         init_runtime(None)?;
@@ -209,10 +209,12 @@ impl OnnxModel {
             path: path.to_owned(),
             message,
         })?;
-        Ok(Self {
+        let model = Self {
             path: path.to_owned(),
             session: Mutex::new(session),
-        })
+        };
+        model.check_outputs()?;
+        Ok(model)
     }
 
     /// The file it was loaded from.
@@ -263,8 +265,33 @@ impl OnnxModel {
                 &**shape
             )));
         }
+        for (row, probs) in data.chunks(ACTIONS).enumerate() {
+            let sum: f32 = probs.iter().sum();
+            if probs.iter().any(|p| !p.is_finite() || *p < 0.0) || (sum - 1.0).abs() > 1e-3 {
+                return Err(Error::Input(format!(
+                    "`{OUTPUT_NAME}` row {row} of {} is not a distribution (finite, >= 0, sum 1): \
+                     {probs:?}",
+                    self.path.display()
+                )));
+            }
+        }
         out.copy_from_slice(data);
         Ok(())
+    }
+
+    /// Runs the model on two probe observations (all zeros, and a ramp over [0, 1]) and checks
+    /// that it gives distributions, so that a model with NaN or unnormalised outputs is refused
+    /// when it is loaded rather than when a UAV first acts.
+    fn check_outputs(&self) -> Result<(), Error> {
+        let ramp: Vec<f32> = (0..IN_LEN).map(|i| i as f32 / IN_LEN as f32).collect();
+        let mut obs = vec![0.0; IN_LEN];
+        obs.extend_from_slice(&ramp);
+        let mut out = [0.0; 2 * ACTIONS];
+        self.probs_into(&obs, 2, &mut out)
+            .map_err(|e| Error::Signature {
+                path: self.path.clone(),
+                message: format!("its outputs on probe observations: {e}"),
+            })
     }
 }
 

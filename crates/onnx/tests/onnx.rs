@@ -127,6 +127,19 @@ fn wrong_output_width_is_a_clear_error() {
 }
 
 #[test]
+fn a_model_whose_outputs_are_not_distributions_is_refused_when_loaded() {
+    let mut net = random_policy(8);
+    for t in net.tensors_mut() {
+        t.fill(f32::NAN);
+    }
+    let path = tmp("policy_nan.onnx");
+    write_policy(&net, &path, &[]).unwrap();
+    let e = OnnxModel::load(&path).unwrap_err();
+    assert!(matches!(e, Error::Signature { .. }), "{e:?}");
+    assert!(e.to_string().contains("not a distribution"), "{e}");
+}
+
+#[test]
 fn exported_model_passes_the_onnx_checker() {
     let python = repo().join(".venv/bin/python");
     assert!(

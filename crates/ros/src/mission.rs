@@ -12,11 +12,11 @@ use std::time::Duration;
 /// How long a node following the world waits.
 #[derive(Args, Debug, Clone)]
 pub struct JoinArgs {
-    /// How long to wait for the mission, in seconds.
-    #[arg(long, default_value_t = 60)]
+    /// How long to wait for the mission, in seconds (1..=86400).
+    #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     pub join_timeout_s: u64,
-    /// Give up when the world has sent nothing for this long, in seconds.
-    #[arg(long, default_value_t = 30)]
+    /// Give up when the world has sent nothing for this long, in seconds (1..=86400).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     pub idle_timeout_s: u64,
 }
 
