@@ -93,7 +93,14 @@ for b in world_node target_sim_node uav_node; do
 done
 out=${out:-runs/mission-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
-rm -f "$out/.pids" "$out/.netfault-on"
+rm -f "$out/.pids" "$out/.netfault-on" "$out/.killed"
+
+# Check the options before any node starts, so that a typo fails in a second with its cause.
+"$bin_dir/world_node" --check --set "uavs=$uavs" --report "$out/report.json" "${world_opts[@]}" \
+  >"$out/check.log" 2>&1 || { echo "mission.sh: world_node refuses its options:" >&2; grep -v '^\s*$' "$out/check.log" >&2; exit 2; }
+"$bin_dir/uav_node" --check --id 0 --policy "$policy" --exec "$exec_mode" \
+  >"$out/check.log" 2>&1 || { echo "mission.sh: uav_node refuses its options:" >&2; grep -v '^\s*$' "$out/check.log" >&2; exit 2; }
+rm -f "$out/check.log"
 
 for f in "${faults[@]}"; do
   [[ "$f" =~ ^(kill|pause|restart):[a-z_0-9]+@[0-9]+(:[0-9.]+)?$ ]] ||
@@ -206,6 +213,7 @@ inject() { # ACTION:NODE@STEP[:SECONDS], now
   [[ "$spec" == *:* ]] && secs=${spec#*:}
   local pid; pid=$(node_pid "$node")
   echo "mission.sh: fault at step $step: $action $node (pid $pid)" >&2
+  [[ $action == pause ]] || echo "$node" >>"$out/.killed"
   case "$action" in
     kill) kill -KILL "$pid" ;;
     pause) ( kill -STOP "$pid"; sleep "$secs"; kill -CONT "$pid" ) & ;;
@@ -253,17 +261,40 @@ if [[ ${#netfaults[@]} -gt 0 && $netfault_join == 0 ]]; then
     touch "$out/.netfault-on" ) &
 fi
 
+# A node's own error: its last line that the node printed itself, else its last line.
+own_error() {
+  local log=$out/$1.log line
+  line=$(grep -E '^(world_node|target_sim_node|uav_node): ' "$log" | tail -n 1)
+  [[ -n $line ]] || line=$(grep -v '^\s*$' "$log" | tail -n 1)
+  echo "$line"
+}
+
+# While the world runs, stop at once when another node fails (not one a --fault killed).
 status=0
+declare -A ended
+while kill -0 "$world_pid" 2>/dev/null; do
+  for k in "${!pids[@]}"; do
+    [[ $k -eq 0 || -n ${ended[$k]:-} ]] && continue
+    kill -0 "${pids[$k]}" 2>/dev/null && continue
+    ended[$k]=1
+    rc=0; wait "${pids[$k]}" || rc=$?
+    [[ $rc -eq 0 ]] && continue
+    grep -qx "${names[$k]}" "$out/.killed" 2>/dev/null && continue
+    echo "mission.sh: ${names[$k]} failed (exit $rc): $(own_error "${names[$k]}")" >&2
+    echo "mission.sh: stopping the mission; logs in $out" >&2
+    exit 1
+  done
+  sleep 0.1
+done
 wait "$world_pid" || status=$?
 if [[ $status -ne 0 ]]; then
-  echo "mission.sh: world_node failed (exit $status):" >&2
-  tail -n 5 "$out/world_node.log" >&2
+  echo "mission.sh: world_node failed (exit $status): $(own_error world_node)" >&2
   # Name every other node that already failed.
   for k in "${!pids[@]}"; do
     [[ $k -eq 0 ]] && continue
-    if ! kill -0 "${pids[$k]}" 2>/dev/null; then
+    if [[ -z ${ended[$k]:-} ]] && ! kill -0 "${pids[$k]}" 2>/dev/null; then
       if ! wait "${pids[$k]}"; then
-        echo "mission.sh: ${names[$k]} failed: $(grep -v '^\s*$' "$out/${names[$k]}.log" | tail -n 1)" >&2
+        echo "mission.sh: ${names[$k]} failed: $(own_error "${names[$k]}")" >&2
       fi
     fi
   done

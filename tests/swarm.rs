@@ -325,18 +325,45 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
 
 #[test]
 fn a_mission_whose_nodes_fail_exits_non_zero_naming_them() {
+    // A bad option is refused before any node starts, with the node's own error.
     let dir = run_dir("fail");
     let policy = "onnx:/nonexistent/policy.onnx";
-    let out = mission_sh("fail", &dir, 2, policy, &[], &["--join-timeout-s", "3"]);
+    let out = mission_sh("fail", &dir, 2, policy, &[], &["--join-timeout-s", "30"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "the options are refused: {stderr}"
+    );
+    assert!(
+        stderr.contains("uav_node refuses its options")
+            && stderr.contains("cannot load ONNX policy"),
+        "the script names the node and why: {stderr}"
+    );
+    assert!(!dir.join("world_node.log").exists(), "no node was started");
+    // A node that fails once the mission is under way (the ONNX policy needs crop 21) stops
+    // the mission at once, well before the world's join timeout, with that node's own error.
+    let dir = run_dir("fail-late");
+    let onnx = format!("onnx:{}", repo().join("models/policy.onnx").display());
+    let out = mission_sh(
+        "fail-late",
+        &dir,
+        2,
+        &onnx,
+        &[],
+        &["--join-timeout-s", "300", "--set", "crop=11"],
+    );
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "the mission cannot run: {stderr}");
     assert!(
-        stderr.contains("did not join within 3 s: uav_node 0 (/uav_0), uav_node 1 (/uav_1)"),
-        "the world names the missing nodes: {stderr}"
+        stderr.contains("uav_0 failed") || stderr.contains("uav_1 failed"),
+        "the script names the failing node: {stderr}"
     );
+    assert!(stderr.contains("crop"), "and gives its own error: {stderr}");
+    let world = std::fs::read_to_string(dir.join("world_node.log")).unwrap();
     assert!(
-        stderr.contains("uav_0 failed") && stderr.contains("cannot load ONNX policy"),
-        "the script names the failing node and why: {stderr}"
+        !world.contains("did not join"),
+        "it did not wait for the join timeout: {world}"
     );
 }
 

@@ -19,6 +19,7 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Ok(UavOutcome::Interrupted) => ExitCode::from(130),
+        Ok(UavOutcome::Checked) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("uav_node: {e:#}");
             argus_ros::dds::exit_status(&e)

@@ -37,6 +37,9 @@ pub struct UavArgs {
     /// Network interfaces.
     #[command(flatten)]
     pub net: NetworkArgs,
+    /// Check the options (load the policy) and exit, without joining any mission.
+    #[arg(long)]
+    pub check: bool,
 }
 
 /// How a uav_node run ended.
@@ -46,11 +49,16 @@ pub enum UavOutcome {
     Completed(Counters),
     /// Stopped by a signal.
     Interrupted,
+    /// `--check`: the options are valid.
+    Checked,
 }
 
 /// Runs `uav_node` with `args`.
 pub fn run(args: UavArgs) -> Result<UavOutcome> {
     let policy = args.policy.load(args.exec)?;
+    if args.check {
+        return Ok(UavOutcome::Checked);
+    }
     let id = args.id;
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;

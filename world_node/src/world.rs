@@ -62,6 +62,10 @@ pub struct WorldArgs {
     /// Network interfaces.
     #[command(flatten)]
     pub net: NetworkArgs,
+    /// Check the options (the mission, the pace, the report and recording paths) and exit,
+    /// without starting the mission.
+    #[arg(long)]
+    pub check: bool,
 }
 
 impl WorldArgs {
@@ -85,6 +89,8 @@ pub enum WorldOutcome {
     Completed(MissionReport),
     /// Stopped by a signal before the end (the partial report was still written).
     Interrupted(MissionReport),
+    /// `--check`: the options are valid.
+    Checked,
 }
 
 /// Runs `world_node` with `args`.
@@ -93,6 +99,15 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
     let pace = args.pace()?;
     let mission_id = args.mission_id.unwrap_or_else(argus_ros::mission::fresh_id);
     dds::runtime()?.block_on(async {
+        if args.check {
+            if let Some(path) = &args.report {
+                check_writable(path)?;
+            }
+            if let Some(path) = &args.record {
+                check_writable(path)?;
+            }
+            return Ok(WorldOutcome::Checked);
+        }
         let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
         let spec = MissionSpecMsg::new(mission_id, &config, args.viz_every);
         if let Some(r) = &mut recorder {
@@ -211,6 +226,20 @@ const REJOIN_WAIT_S: u64 = 10;
 
 /// How often the world builds its participant again before it gives up.
 const MAX_REBUILDS: u32 = 20;
+
+/// Whether a file can be written at `path` (created and removed again if it did not exist).
+fn check_writable(path: &std::path::Path) -> Result<()> {
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    if !existed {
+        let _ = std::fs::remove_file(path);
+    }
+    Ok(())
+}
 
 /// Writes `report` as JSON to `path` atomically (a temporary file renamed over it), so that
 /// a crash leaves the previous whole report, never half of one.
