@@ -17,9 +17,13 @@ pub struct ExportArgs {
     /// Checkpoint to export [default: RUN/checkpoint.safetensors, the latest].
     #[arg(long)]
     pub checkpoint: Option<PathBuf>,
-    /// Where to write the model; the metadata goes next to it as `<stem>.json`.
-    #[arg(long, default_value = "models/policy.onnx")]
-    pub out: PathBuf,
+    /// Where to write the model [default: RUN/policy.onnx]; the metadata goes next to it as
+    /// `<stem>.json`. Shipping a model means naming `models/policy.onnx` here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite the model and its metadata if they exist, instead of refusing.
+    #[arg(long)]
+    pub force: bool,
     /// Episodes of the evaluation at the training scenario (seeds 0..).
     #[arg(long, default_value_t = 50)]
     pub eval_episodes: usize,
@@ -47,6 +51,19 @@ fn training_wall_s(log: &std::path::Path, episodes: u64) -> Result<f64> {
 
 /// Runs `argus export`.
 pub fn run(args: &ExportArgs) -> Result<()> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.run.join("policy.onnx"));
+    let meta_path = out.with_extension("json");
+    for path in [&out, &meta_path] {
+        if path.exists() && !args.force {
+            anyhow::bail!(
+                "{} exists: --force overwrites it, or name another --out",
+                path.display()
+            );
+        }
+    }
     let checkpoint = args
         .checkpoint
         .clone()
@@ -61,12 +78,12 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let episodes = trainer.episodes_done().to_string();
     let train_seed = trainer.ppo.seed.to_string();
     let mission_seed = trainer.mission.seed.to_string();
-    if let Some(dir) = args.out.parent() {
+    if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
     argus_onnx::write_policy(
         &trainer.policy,
-        &args.out,
+        &out,
         &[
             ("argus.episodes", &episodes),
             ("argus.train_seed", &train_seed),
@@ -79,11 +96,11 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         seed: 0,
         ..trainer.mission.clone()
     };
-    let policy = PolicyArg::Onnx(args.out.clone()).load(Exec::Sample)?;
+    let policy = PolicyArg::Onnx(out.clone()).load(Exec::Sample)?;
     policy.check(&eval_config)?;
     let summary = MetricsSummary::of(&evaluate(&eval_config, &policy, args.eval_episodes)?);
     let meta = serde_json::json!({
-        "model": args.out,
+        "model": out,
         "scenario": trainer.mission,
         "ppo": trainer.ppo,
         "episodes": trainer.episodes_done(),
@@ -98,11 +115,10 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             "beta": summary.beta,
         },
     });
-    let meta_path = args.out.with_extension("json");
     std::fs::write(&meta_path, serde_json::to_string_pretty(&meta)? + "\n")?;
     println!(
         "wrote {} and {}: {} episodes, {summary}",
-        args.out.display(),
+        out.display(),
         meta_path.display(),
         trainer.episodes_done(),
     );

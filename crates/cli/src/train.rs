@@ -74,6 +74,9 @@ pub struct TrainArgs {
     /// --episodes may extend the schedule).
     #[arg(long)]
     pub resume: bool,
+    /// Replace a run already in OUT (its files are removed first) instead of refusing.
+    #[arg(long, conflicts_with = "resume")]
+    pub force: bool,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -215,6 +218,18 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         );
     }
     plot::ensure_font()?;
+    let holds_a_run = std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some());
+    if holds_a_run && !args.resume {
+        if !args.force {
+            bail!(
+                "--out {} holds a run already: --resume continues it, --force replaces it (its \
+                 files are removed first), or name another folder",
+                args.out.display()
+            );
+        }
+        std::fs::remove_dir_all(&args.out)
+            .with_context(|| format!("cannot remove the old run in {}", args.out.display()))?;
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let checkpoint = args.out.join("checkpoint.safetensors");

@@ -387,3 +387,49 @@ fn a_later_flag_overrides_an_earlier_one() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["exec"], "sample");
 }
+
+#[test]
+fn train_and_export_refuse_to_overwrite_without_force() {
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train_no_overwrite");
+    let _ = std::fs::remove_dir_all(&run);
+    let dir = run.to_str().unwrap();
+    let train = |extra: &[&str]| {
+        let mut args = words(
+            "train --episodes 2 --log-every 1 --checkpoint-every 1 --set steps=10 --set uavs=2 \
+             --eval-episodes 1",
+        );
+        args.extend(["--out", dir]);
+        args.extend(extra);
+        argus(&args)
+    };
+    let o = train(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(run.join("checkpoint-2.safetensors").exists());
+    let o = train(&[]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("holds a run already") && stderr(&o).contains("--force"));
+    // --force replaces the run whole: no checkpoint of the old one is left mixed in.
+    std::fs::write(run.join("checkpoint-900.safetensors"), b"old").unwrap();
+    let o = train(&["--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!run.join("checkpoint-900.safetensors").exists());
+    // export writes into the run by default, and refuses to overwrite.
+    let export = |extra: &[&str]| {
+        let mut args = vec!["export", "--run", dir, "--eval-episodes", "1"];
+        args.extend(extra);
+        argus(&args)
+    };
+    let o = export(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(run.join("policy.onnx").exists() && run.join("policy.json").exists());
+    let o = export(&[]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("exists: --force overwrites it"),
+        "{}",
+        stderr(&o)
+    );
+    let o = export(&["--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(&run).unwrap();
+}
