@@ -17,6 +17,7 @@ need_k() { [[ "${1:-}" =~ ^[0-9]+$ && "$1" -lt 250 ]] || die "bad host number '$
 
 cmd=${1:-}; shift || true
 case "$cmd" in
+  -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
   create)
     need_name "${1:-}"; name=$1; need_k "${2:-}"; k=$2
     [[ $k -ge 1 ]] || die "create needs at least one host"

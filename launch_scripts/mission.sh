@@ -10,7 +10,8 @@
 #
 #   --uavs N          number of UAV processes (default 5; also sets the mission's `uavs`)
 #   --policy P        every UAV's policy: onnx:PATH (default onnx:models/policy.onnx) or a
-#                     baseline (random, random-waypoint, a-cmommt, p-cmommt, pamts)
+#                     baseline (random (also random-iid: a uniform move each step),
+#                     random-waypoint, a-cmommt, p-cmommt, pamts)
 #   --exec MODE       how an ONNX policy picks its move: sample (default, as the spec) or greedy
 #   --out DIR         run folder (default runs/mission-<time>): report.json, <node>.log
 #   --bin-dir DIR     where the node binaries are (default target/release)
@@ -59,6 +60,7 @@ netfault_join=0
 faults=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
+    -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
     --uavs) uavs=$2; shift 2 ;;
     --policy) policy=$2; shift 2 ;;
     --exec) exec_mode=$2; shift 2 ;;
@@ -253,7 +255,9 @@ for ((i = 0; i < uavs; i++)); do
 done
 where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
 [[ $hosts != 0 ]] && where="$hosts simulated hosts $netns-h0..$((hosts - 1)) on one bridge"
-echo "mission.sh: $uavs UAVs, policy $policy ($exec_mode), in $where, logs in $out" >&2
+how=$policy
+[[ $policy == onnx:* ]] && how="$policy ($exec_mode)"
+echo "mission.sh: $uavs UAVs, policy $how, in $where, logs in $out" >&2
 [[ ${#faults[@]} -gt 0 || ${#partitions[@]} -gt 0 ]] && { schedule 2>>"$out/faults.log" & }
 if [[ ${#netfaults[@]} -gt 0 && $netfault_join == 0 ]]; then
   ( until grep -q "the mission starts" "$out/world_node.log" 2>/dev/null; do

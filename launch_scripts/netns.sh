@@ -14,6 +14,7 @@ need_name() { [[ -n "${1:-}" ]] || die "missing namespace NAME"; [[ "$1" =~ ^[A-
 
 cmd=${1:-}; shift || true
 case "$cmd" in
+  -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
   create)
     need_name "${1:-}"
     command -v ip >/dev/null || die "needs iproute2 (ip)"

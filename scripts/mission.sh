@@ -6,6 +6,10 @@
 # Usage: scripts/mission.sh [launch_scripts/mission.sh options] [-- world_node options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+if [[ "${1:-}" == -h || "${1:-}" == --help ]]; then
+  sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'
+  echo; echo "launch_scripts/mission.sh options:"; exec launch_scripts/mission.sh --help
+fi
 scripts/setup.sh
 cargo build --release --locked -q -p world_node -p target_sim_node -p uav_node
 exec launch_scripts/mission.sh --bin-dir target/release --exec greedy "$@"

@@ -171,7 +171,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                     step_us.push(us);
                     let step = w.step();
                     if args.progress_every > 0 && step.is_multiple_of(args.progress_every) {
-                        tracing::info!(step, eta = w.metrics_msg().eta, "progress");
+                        tracing::info!(step, eta = %format!("{:.4}", w.metrics_msg().eta), "progress");
                     }
                     checkpoint.maybe_write(w, &step_us);
                 }) => Some(r.map_err(anyhow::Error::from)),

@@ -19,7 +19,8 @@ pub struct ScenarioArgs {
     /// `--set fov=square`. The value is read as TOML, else as a string. Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Mission seed (episode i uses seed + i); overrides the scenario and `--set seed=`.
+    /// Mission seed; overrides the scenario and `--set seed=`. Where several episodes are run
+    /// (eval, sweep), episode i uses seed + i.
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
 }

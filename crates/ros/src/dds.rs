@@ -305,8 +305,9 @@ pub mod names {
 
 /// The default log filter. `ros2_client::node` reports every matched-count query made before
 /// discovery has completed as an error; the nodes poll those counts while peers join.
-pub const DEFAULT_LOG_FILTER: &str =
-    "info,rustdds=error,ros2_client=warn,ros2_client::node=off,ros2_client::distributions=error";
+/// ONNX Runtime's own INFO lines (about 110 per session) are left out too.
+pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=error,ros2_client=warn,ros2_client::node=off,\
+                                      ros2_client::distributions=error,ort=warn";
 
 /// Logs to stderr; `RUST_LOG` overrides [`DEFAULT_LOG_FILTER`].
 pub fn init_logging() {
