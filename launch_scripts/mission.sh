@@ -313,4 +313,7 @@ for _ in $(seq 50); do
   sleep 0.1
 done
 grep -E "^(mission|missed)" "$out/world_node.log"
+echo "(one mission of one seed; the README's tables are means over seeds 0..49. eta: the targets'"
+echo " mean observation rate; sigma: the spread of their rates, lower is fairer; beta: the share"
+echo " of the grid explored, recency-weighted)"
 echo "report: $out/report.json"

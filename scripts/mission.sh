@@ -11,5 +11,6 @@ if [[ "${1:-}" == -h || "${1:-}" == --help ]]; then
   echo; echo "launch_scripts/mission.sh options:"; exec launch_scripts/mission.sh --help
 fi
 scripts/setup.sh
-cargo build --release --locked -q -p world_node -p target_sim_node -p uav_node
+echo "mission: building the release node binaries (about 5 minutes the first time, seconds after)" >&2
+cargo build --release --locked -p world_node -p target_sim_node -p uav_node
 exec launch_scripts/mission.sh --bin-dir target/release --exec greedy "$@"
