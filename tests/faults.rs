@@ -17,7 +17,6 @@
 
 mod common;
 
-use argus_args::{Exec, PolicyArg};
 use argus_core::{EpisodeMetrics, Mission, MissionConfig};
 use argus_policies::PolicySpec;
 use argus_runtime::{replay, Missed, MissionReport};
@@ -161,8 +160,7 @@ fn lockstep_under_udp_loss_delay_duplication_and_reordering_equals_the_in_proces
         &["--seed", "11", "--join-timeout-s", "180"],
     );
     let r = assert_completed(&out, &dir);
-    let policy: PolicyArg = "pamts".parse().unwrap();
-    let reference = Mission::run(r.config.clone(), &policy.load(Exec::Sample).unwrap()).unwrap();
+    let reference = in_process_prefix(&r.config, r.config.steps);
     assert_same_run(&r, &reference.tracks, &reference.metrics);
     assert!(r.misses.is_empty(), "{:?}", r.misses);
     for uav in ["uav_1", "uav_3"] {
@@ -178,8 +176,7 @@ fn lockstep_under_udp_loss_delay_duplication_and_reordering_equals_the_in_proces
 fn three_simulated_hosts_give_the_single_host_run_bit_for_bit() {
     let (out, dir) = run("hosts", &["--hosts", "3"], &["--seed", "11"]);
     let r = assert_completed(&out, &dir);
-    let policy: PolicyArg = "pamts".parse().unwrap();
-    let reference = Mission::run(r.config.clone(), &policy.load(Exec::Sample).unwrap()).unwrap();
+    let reference = in_process_prefix(&r.config, r.config.steps);
     assert_same_run(&r, &reference.tracks, &reference.metrics);
     assert!(r.misses.is_empty(), "{:?}", r.misses);
     // The world ran on host 0, UAV 1 on host 2 (the UAVs alternate over hosts 1 and 2).

@@ -159,9 +159,9 @@ pub async fn drive(
 
 /// [`drive`], calling `stepped(world, microseconds)` after every step (for a report written
 /// as the mission goes).
-pub async fn drive_observed(
+pub async fn drive_observed<L: WorldLink>(
     world: &mut WorldRuntime,
-    link: &mut impl WorldLink,
+    link: &mut L,
     pace: Pace,
     mut stepped: impl FnMut(&WorldRuntime, u64),
 ) -> Result<(), MissionError> {
@@ -176,9 +176,7 @@ pub async fn drive_observed(
         let sensing = world.sensing();
         let copies = resend.copies();
         for s in &sensing {
-            for _ in 0..copies {
-                link.send_sensing(s.clone());
-            }
+            send_copies(copies, s.clone(), |m| link.send_sensing(m));
         }
         collect(
             world,
@@ -188,27 +186,23 @@ pub async fn drive_observed(
             |w| w.all_tiles_in(),
             |w, link| {
                 for i in w.tiles_missing() {
-                    for _ in 0..copies {
-                        link.send_sensing(sensing[i as usize].clone());
-                    }
+                    send_copies(copies, sensing[i as usize].clone(), |m| {
+                        link.send_sensing(m)
+                    });
                 }
             },
         )
         .await;
         let tiles_end = Instant::now();
-        let inboxes: Vec<InboxMsg> = (0..world.config().uavs as u16)
-            .map(|r| world.relay_for(r))
-            .collect();
         let copies = resend.copies();
-        for inbox in &inboxes {
-            for _ in 0..copies {
-                link.send_inbox(inbox.clone());
-            }
+        for r in 0..world.config().uavs as u16 {
+            send_copies(copies, world.relay_for(r), |m| link.send_inbox(m));
         }
-        let resend_inboxes = |w: &WorldRuntime, link: &mut _| {
+        // Repeats are the inboxes the world made this step (it keeps them).
+        let resend_inboxes = |w: &WorldRuntime, link: &mut L| {
             for i in w.actions_missing() {
-                for _ in 0..copies {
-                    WorldLink::send_inbox(link, inboxes[i as usize].clone());
+                if let Some(inbox) = w.inbox(i) {
+                    send_copies(copies, inbox.clone(), |m| link.send_inbox(m));
                 }
             }
         };
@@ -264,6 +258,14 @@ pub async fn drive_observed(
             }
         }
     }
+}
+
+/// Sends `msg` `copies` times (at least once) through `send`.
+fn send_copies<M: Clone>(copies: usize, msg: M, mut send: impl FnMut(M)) {
+    for _ in 1..copies {
+        send(msg.clone());
+    }
+    send(msg);
 }
 
 /// Takes messages until `done` or `until`, calling `again` to repeat the requests not yet

@@ -446,6 +446,11 @@ impl WorldRuntime {
         inbox
     }
 
+    /// The inbox made for `receiver` at this step, if the relay has run.
+    pub fn inbox(&self, receiver: u16) -> Option<&InboxMsg> {
+        self.inboxes.get(usize::from(receiver))?.as_ref()
+    }
+
     /// Phase 4: a UAV's action for the next step. It also acknowledges that step's inbox to
     /// the relay. A repeat is counted as a duplicate and ignored; an action of an incarnation
     /// other than the UAV's current one is refused.
