@@ -193,14 +193,21 @@ fn a_partitioned_host_costs_its_uavs_the_steps_it_was_cut_off_and_nobody_else_an
     );
     let r = assert_completed(&out, &dir);
     // Host 1 holds UAVs 0, 2 and 4: cut off for 1 s at 20 Hz, about 20 steps each. Out of
-    // that window, real time on a busy machine may still miss a late answer now and then
-    // (counted); a handful at most.
+    // that window no UAV misses an action. Real time on a busy machine may still take a few
+    // tiles late (counted, `tiles` then `tiles_late` at the same step; seen at the first
+    // steps of a clean-clone CI run); a handful at most.
     let outside: Vec<_> = r
         .misses
         .iter()
         .filter(|m| !([0, 2, 4].contains(&m.uav) && (50..=80).contains(&m.step)))
         .collect();
-    assert!(outside.len() <= 3, "{outside:?}: {:?}", r.counters);
+    let actions: Vec<_> = outside
+        .iter()
+        .filter(|m| m.what == Missed::Action)
+        .collect();
+    assert!(actions.is_empty(), "{actions:?}: {:?}", r.counters);
+    let tiles = outside.iter().filter(|m| m.what == Missed::Tiles).count();
+    assert!(tiles <= 4, "{outside:?}: {:?}", r.counters);
     for uav in [0, 2, 4] {
         let n = r.counters.missed_actions[uav];
         assert!((10..=30).contains(&n), "UAV {uav} missed {n} actions");
