@@ -14,6 +14,10 @@
 #                     random-waypoint, a-cmommt, p-cmommt, pamts)
 #   --exec MODE       how an ONNX policy picks its move: sample (default, as the spec) or greedy
 #   --out DIR         run folder (default runs/mission-<time>): report.json, <node>.log
+#   --mission NAME    the mission's name, passed to every node (default argus-<pid>): a node
+#                     joins only the mission it is started for
+#   --keys DIR        the mission's key folder (world_node --write-keys DIR); default: a
+#                     fresh one in the run folder, <out>/keys (see docs/security.md)
 #   --bin-dir DIR     where the node binaries are (default target/release)
 #   --netns NAME      namespace name (default argus-<pid>); it is deleted at the end
 #   --host-network    run on the host network instead (real multi-host missions); then name
@@ -50,6 +54,8 @@ exec_mode=sample
 out=
 bin_dir=target/release
 netns=argus-$$
+mission=argus-$$
+keys=
 host=0
 hosts=0
 partitions=()
@@ -67,6 +73,8 @@ while [[ $# -gt 0 ]]; do
     --out) out=$2; shift 2 ;;
     --bin-dir) bin_dir=$2; shift 2 ;;
     --netns) netns=$2; shift 2 ;;
+    --mission) mission=$2; shift 2 ;;
+    --keys) keys=$2; shift 2 ;;
     --host-network) host=1; shift ;;
     --hosts) hosts=$2; shift 2 ;;
     --partition) partitions+=("$2"); shift 2 ;;
@@ -97,10 +105,19 @@ out=${out:-runs/mission-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
 rm -f "$out/.pids" "$out/.netfault-on" "$out/.killed"
 
+# The mission's credentials: a fresh key folder unless --keys names one.
+if [[ -z $keys ]]; then
+  keys=$out/keys
+  rm -rf "$keys"
+  "$bin_dir/world_node" --write-keys "$keys" --mission "$mission" --set "uavs=$uavs" "${world_opts[@]}" \
+    >"$out/check.log" 2>&1 || { echo "mission.sh: world_node refuses its options:" >&2; grep -v '^\s*$' "$out/check.log" >&2; exit 2; }
+fi
+[[ "$keys" != *[[:space:]]* ]] || { echo "mission.sh: the key folder's path may not contain white space: $keys" >&2; exit 2; }
+creds() { echo --mission "$mission" --key-file "$keys/$1.key"; }
 # Check the options before any node starts, so that a typo fails in a second with its cause.
-"$bin_dir/world_node" --check --set "uavs=$uavs" --report "$out/report.json" "${world_opts[@]}" \
+"$bin_dir/world_node" --check $(creds world) --set "uavs=$uavs" --report "$out/report.json" "${world_opts[@]}" \
   >"$out/check.log" 2>&1 || { echo "mission.sh: world_node refuses its options:" >&2; grep -v '^\s*$' "$out/check.log" >&2; exit 2; }
-"$bin_dir/uav_node" --check --id 0 --policy "$policy" --exec "$exec_mode" \
+"$bin_dir/uav_node" --check $(creds uav_0) --id 0 --policy "$policy" --exec "$exec_mode" \
   >"$out/check.log" 2>&1 || { echo "mission.sh: uav_node refuses its options:" >&2; grep -v '^\s*$' "$out/check.log" >&2; exit 2; }
 rm -f "$out/check.log"
 
@@ -247,17 +264,17 @@ schedule() {
 
 progress=()
 [[ ${#faults[@]} -gt 0 || ${#partitions[@]} -gt 0 ]] && progress=(--progress-every 1)
-start world_node "$bin_dir/world_node" --set "uavs=$uavs" --report "$out/report.json" "${progress[@]}" "${interfaces[@]}" "${world_opts[@]}"
+start world_node "$bin_dir/world_node" $(creds world) --set "uavs=$uavs" --report "$out/report.json" "${progress[@]}" "${interfaces[@]}" "${world_opts[@]}"
 world_pid=${pids[0]}
-start target_sim_node "$bin_dir/target_sim_node" "${interfaces[@]}"
+start target_sim_node "$bin_dir/target_sim_node" $(creds target_sim) "${interfaces[@]}"
 for ((i = 0; i < uavs; i++)); do
-  start "uav_$i" "$bin_dir/uav_node" --id "$i" --policy "$policy" --exec "$exec_mode" "${interfaces[@]}"
+  start "uav_$i" "$bin_dir/uav_node" $(creds "uav_$i") --id "$i" --policy "$policy" --exec "$exec_mode" "${interfaces[@]}"
 done
 where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
 [[ $hosts != 0 ]] && where="$hosts simulated hosts $netns-h0..$((hosts - 1)) on one bridge"
 how=$policy
 [[ $policy == onnx:* ]] && how="$policy ($exec_mode)"
-echo "mission.sh: $uavs UAVs, policy $how, in $where, logs in $out" >&2
+echo "mission.sh: mission $mission: $uavs UAVs, policy $how, in $where, logs in $out" >&2
 [[ ${#faults[@]} -gt 0 || ${#partitions[@]} -gt 0 ]] && { schedule 2>>"$out/faults.log" & }
 if [[ ${#netfaults[@]} -gt 0 && $netfault_join == 0 ]]; then
   ( until grep -q "the mission starts" "$out/world_node.log" 2>/dev/null; do

@@ -12,17 +12,14 @@
 use argus_args::{Exec, PolicyArg};
 use argus_core::{Mission, MissionConfig};
 use argus_runtime::MissionReport;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 mod common;
 
-use common::{bin, mission_sh, netns_name, read_report, repo, run_dir};
+use common::{bin, mission_sh, read_report, repo, run_dir, wait_for_line, write_keys, Swarm, UAVS};
 
-const UAVS: usize = 5;
 const SEED: u64 = 11;
 
 /// Runs a whole mission with launch_scripts/mission.sh and returns its report.
@@ -141,80 +138,6 @@ fn no_uav_receives_tiles_from_beyond_comm_range() {
     assert_eq!(report.deliveries.len(), in_range);
 }
 
-/// The nodes of one mission, started one by one inside a namespace of their own.
-struct Swarm {
-    netns: String,
-    children: Vec<(String, Child)>,
-    dir: PathBuf,
-}
-
-impl Swarm {
-    fn new(name: &str) -> Self {
-        let netns = netns_name(name);
-        let status = Command::new(repo().join("launch_scripts/netns.sh"))
-            .args(["create", &netns])
-            .status()
-            .unwrap();
-        assert!(
-            status.success(),
-            "cannot create network namespace {netns} (root and iproute2 needed)"
-        );
-        Self {
-            netns,
-            children: Vec::new(),
-            dir: run_dir(name),
-        }
-    }
-
-    fn spawn(&mut self, name: &str, program: &Path, args: &[&str]) {
-        let log = std::fs::File::create(self.dir.join(format!("{name}.log"))).unwrap();
-        let child = Command::new("ip")
-            .args(["netns", "exec", &self.netns])
-            .arg(program)
-            .args(args)
-            .current_dir(repo())
-            .stdout(Stdio::piped())
-            .stderr(log)
-            .spawn()
-            .unwrap();
-        self.children.push((name.to_owned(), child));
-    }
-
-    fn child(&mut self, name: &str) -> &mut Child {
-        &mut self.children.iter_mut().find(|(n, _)| n == name).unwrap().1
-    }
-}
-
-impl Drop for Swarm {
-    fn drop(&mut self) {
-        for (_, c) in &mut self.children {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-        let _ = Command::new(repo().join("launch_scripts/netns.sh"))
-            .args(["delete", &self.netns])
-            .status();
-    }
-}
-
-/// Waits until `log` has a line containing `needle`.
-fn wait_for_line(log: &Path, needle: &str, timeout: Duration) {
-    let until = Instant::now() + timeout;
-    while Instant::now() < until {
-        if let Ok(f) = std::fs::File::open(log) {
-            if BufReader::new(f)
-                .lines()
-                .map_while(Result::ok)
-                .any(|l| l.contains(needle))
-            {
-                return;
-            }
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    panic!("{} never logged {needle:?}", log.display());
-}
-
 #[test]
 fn a_killed_uav_node_does_not_stop_the_mission() {
     let mut swarm = Swarm::new("kill");
@@ -320,6 +243,15 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
         score.as_array().unwrap().len(),
         4,
         "[step, eta, sigma, beta]: {score}"
+    );
+    let missions = seen["missions"].as_array().unwrap();
+    assert_eq!(missions.len(), 1, "{missions:?}");
+    assert!(
+        missions[0]
+            .as_str()
+            .unwrap()
+            .starts_with("mission=test-rclpy id="),
+        "the score names its mission: {missions:?}"
     );
 }
 
@@ -463,32 +395,109 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
 #[test]
 fn node_options_out_of_range_are_refused_up_front_naming_the_option() {
     // None of these gets as far as a DDS participant, so no namespace is needed.
-    let cases: [(&str, &[&str], &str); 6] = [
+    let dir = run_dir("options");
+    write_keys(&dir.join("keys"), "opts", 5);
+    let key = |k: &str| {
+        dir.join("keys")
+            .join(format!("{k}.key"))
+            .display()
+            .to_string()
+    };
+    let (world, uav) = (key("world"), key("uav_0"));
+    let garbage = dir.join("garbage.key");
+    std::fs::write(&garbage, "not a key").unwrap();
+    let garbage = garbage.display().to_string();
+    let w = |extra: &[&str]| {
+        let mut v = vec!["--mission", "opts", "--key-file", &world];
+        v.extend_from_slice(extra);
+        v.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+    let u = |extra: &[&str]| {
+        let mut v = vec![
+            "--mission",
+            "opts",
+            "--key-file",
+            &uav,
+            "--policy",
+            "random",
+        ];
+        v.extend_from_slice(extra);
+        v.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+    let cases: Vec<(&str, Vec<String>, &str)> = vec![
         (
             "world_node",
-            &["--join-timeout-s", "18446744073709551615"],
+            w(&["--join-timeout-s", "18446744073709551615"]),
             "--join-timeout-s",
         ),
-        ("world_node", &["--deadline-ms", "0"], "--deadline-ms"),
-        ("world_node", &["--rate-hz", "1e-300"], "--rate-hz = 0.000"),
+        ("world_node", w(&["--deadline-ms", "0"]), "--deadline-ms"),
         (
             "world_node",
-            &["--report", "/nonexistent/dir/report.json"],
+            w(&["--rate-hz", "1e-300"]),
+            "--rate-hz = 0.000",
+        ),
+        (
+            "world_node",
+            w(&["--report", "/nonexistent/dir/report.json"]),
             "cannot write",
         ),
         (
             "world_node",
-            &["--set", "uav_decay=4294967295"],
+            w(&["--set", "uav_decay=4294967295"]),
             "uav_decay",
         ),
         (
             "uav_node",
-            &["--id", "0", "--idle-timeout-s", "0"],
+            u(&["--id", "0", "--idle-timeout-s", "0"]),
             "--idle-timeout-s",
+        ),
+        // Credentials: required, named, well-formed.
+        (
+            "world_node",
+            vec!["--mission".into(), "opts".into()],
+            "--key-file FILE is required",
+        ),
+        ("uav_node", vec!["--id".into(), "0".into()], "--mission"),
+        (
+            "uav_node",
+            vec!["--id".into(), "0".into(), "--mission".into(), "a b".into()],
+            "mission name",
+        ),
+        (
+            "target_sim_node",
+            vec![
+                "--mission".into(),
+                "opts".into(),
+                "--key-file".into(),
+                garbage.clone(),
+            ],
+            "64 hexadecimal digits",
+        ),
+        (
+            "uav_node",
+            vec![
+                "--id".into(),
+                "0".into(),
+                "--mission".into(),
+                "opts".into(),
+                "--key-file".into(),
+                "/nonexistent.key".into(),
+            ],
+            "/nonexistent.key",
+        ),
+        (
+            "world_node",
+            vec![
+                "--mission".into(),
+                "opts".into(),
+                "--write-keys".into(),
+                dir.join("keys").display().to_string(),
+            ],
+            "world.key",
         ),
     ];
     for (node, args, needle) in cases {
-        let out = Command::new(bin(node)).args(args).output().unwrap();
+        let out = Command::new(bin(node)).args(&args).output().unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{node} {args:?} was accepted");
         assert_ne!(

@@ -5,3 +5,5 @@ uint64 mission_id
 uint16 uav
 uint32 step
 MapTiles[] deltas
+# Tag: HMAC-SHA256, truncated, under the receiving UAV's mission key (docs/security.md).
+uint8[16] auth

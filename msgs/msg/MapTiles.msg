@@ -15,3 +15,6 @@ uint32[] tile_versions
 uint16[] stamps
 Sighting[] uav_sightings
 Sighting[] target_sightings
+# Tag: HMAC-SHA256, truncated, under the sending UAV's mission key (docs/security.md);
+# all zero in the deltas relayed inside an Inbox, which the Inbox's tag covers.
+uint8[16] auth

@@ -5,3 +5,5 @@ uint32 step
 float64 eta
 float64 sigma
 float64 beta
+# Tag under target_sim_node's mission key, the node that follows this clock (docs/security.md).
+uint8[16] auth

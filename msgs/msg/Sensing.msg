@@ -10,3 +10,5 @@ Sighting[] targets
 Sighting[] uavs_in_fov
 # Other UAVs within communication range (d < d_c).
 Sighting[] uavs_in_range
+# Tag under the sensing UAV's mission key (docs/security.md).
+uint8[16] auth

@@ -7,3 +7,5 @@ uint16 uav
 uint64 incarnation
 uint32 step
 uint8 action
+# Tag under the acting UAV's mission key (docs/security.md).
+uint8[16] auth

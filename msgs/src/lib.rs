@@ -4,12 +4,16 @@
 //! A message that fails validation is refused with a [`WireError`] naming the field; the
 //! receiving node counts it, logs it and goes on.
 
+use argus_auth::{Key, MissionKeys, Role, TAG_LEN};
 use argus_core::geometry::{Action, Cell, Grid};
 use argus_core::maps::{check_delta, DeltaError, MapDelta, Sighting, TileLayout};
 use argus_core::{MissionConfig, Sensing};
 use serde::{Deserialize, Serialize};
 
+pub mod auth;
+pub mod bounded;
 pub mod std_types;
+pub use auth::{check, seal, Authenticated};
 pub use std_types::RosType;
 
 /// `argus_msgs/msg/Sighting`.
@@ -39,15 +43,22 @@ pub struct MapTilesMsg {
     /// Sender's highest tile version.
     pub version: u32,
     /// Tile ids.
+    #[serde(deserialize_with = "bounded::tiles")]
     pub tile_ids: Vec<u32>,
     /// Tile versions.
+    #[serde(deserialize_with = "bounded::tiles")]
     pub tile_versions: Vec<u32>,
     /// 64 raw stamps per tile.
+    #[serde(deserialize_with = "bounded::stamps")]
     pub stamps: Vec<u16>,
     /// MU sightings.
+    #[serde(deserialize_with = "bounded::sightings")]
     pub uav_sightings: Vec<SightingMsg>,
     /// MT sightings.
+    #[serde(deserialize_with = "bounded::sightings")]
     pub target_sightings: Vec<SightingMsg>,
+    /// Its tag ([`auth`]; all zero in the deltas the world relays inside an inbox).
+    pub auth: [u8; TAG_LEN],
 }
 
 /// `argus_msgs/msg/Sensing`.
@@ -64,11 +75,16 @@ pub struct SensingMsg {
     /// Own cell y.
     pub y: i32,
     /// Targets in the FOV.
+    #[serde(deserialize_with = "bounded::sightings")]
     pub targets: Vec<SightingMsg>,
     /// Other UAVs in the FOV.
+    #[serde(deserialize_with = "bounded::sightings")]
     pub uavs_in_fov: Vec<SightingMsg>,
     /// Other UAVs in communication range.
+    #[serde(deserialize_with = "bounded::sightings")]
     pub uavs_in_range: Vec<SightingMsg>,
+    /// Its tag, under the key of the UAV it is for ([`auth`]).
+    pub auth: [u8; TAG_LEN],
 }
 
 /// `argus_msgs/msg/UavAction`.
@@ -84,6 +100,8 @@ pub struct UavActionMsg {
     pub step: u32,
     /// Action index, 0..9.
     pub action: u8,
+    /// Its tag, under the key of the acting UAV ([`auth`]).
+    pub auth: [u8; TAG_LEN],
 }
 
 /// `argus_msgs/msg/TargetStates`.
@@ -94,9 +112,13 @@ pub struct TargetStatesMsg {
     /// Step.
     pub step: u32,
     /// Positions along x, by target id.
+    #[serde(deserialize_with = "bounded::targets")]
     pub x: Vec<f64>,
     /// Positions along y, by target id.
+    #[serde(deserialize_with = "bounded::targets")]
     pub y: Vec<f64>,
+    /// Its tag, under the key of target_sim_node ([`auth`]).
+    pub auth: [u8; TAG_LEN],
 }
 
 /// `argus_msgs/msg/MissionMetrics`.
@@ -112,6 +134,8 @@ pub struct MissionMetricsMsg {
     pub sigma: f64,
     /// Running beta.
     pub beta: f64,
+    /// Its tag, under the key of target_sim_node, the node that follows this clock ([`auth`]).
+    pub auth: [u8; TAG_LEN],
 }
 
 /// `argus_msgs/msg/Inbox`: what the world relays to one UAV at one step.
@@ -124,7 +148,10 @@ pub struct InboxMsg {
     /// Step.
     pub step: u32,
     /// One delta per peer in range.
+    #[serde(deserialize_with = "bounded::peers")]
     pub deltas: Vec<MapTilesMsg>,
+    /// Its tag, under the key of the receiving UAV ([`auth`]).
+    pub auth: [u8; TAG_LEN],
 }
 
 /// `argus_msgs/msg/MissionSpec`: the mission every node runs.
@@ -132,10 +159,16 @@ pub struct InboxMsg {
 pub struct MissionSpecMsg {
     /// The mission's id, which tags every message.
     pub mission_id: u64,
+    /// The mission's name, which every node is started with.
+    pub mission: String,
     /// The [`MissionConfig`] as JSON.
+    #[serde(deserialize_with = "bounded::config_json")]
     pub config_json: String,
     /// Visualization topics every this many steps (0: none).
     pub viz_every: u32,
+    /// One tag per role ([`MissionKeys::all`] order: the UAVs by id, then target_sim_node).
+    #[serde(deserialize_with = "bounded::tags")]
+    pub auth: Vec<u8>,
 }
 
 #[cfg(feature = "ros2")]
@@ -345,6 +378,8 @@ impl MapTilesMsg {
             .seq(self.stamps.len(), 2)
             .sightings(self.uav_sightings.len())
             .sightings(self.target_sightings.len());
+        // The tag: bytes, unaligned.
+        c.0 += TAG_LEN;
         c.0
     }
 
@@ -361,6 +396,7 @@ impl MapTilesMsg {
             stamps: d.stamps.clone(),
             uav_sightings: d.uav_sightings.iter().map(|&s| s.into()).collect(),
             target_sightings: d.target_sightings.iter().map(|&s| s.into()).collect(),
+            auth: [0; TAG_LEN],
         }
     }
 
@@ -406,6 +442,7 @@ impl SensingMsg {
             targets: list(&s.targets),
             uavs_in_fov: list(&s.uavs_in_fov),
             uavs_in_range: list(&s.uavs_in_range),
+            auth: [0; TAG_LEN],
         }
     }
 
@@ -478,12 +515,55 @@ impl InboxMsg {
 }
 
 impl MissionSpecMsg {
-    /// The wire form of a mission.
-    pub fn new(mission_id: u64, config: &MissionConfig, viz_every: u32) -> Self {
-        Self {
+    /// The wire form of a mission, tagged for every role of `keys` (the mission's name and
+    /// credentials).
+    pub fn new(
+        mission_id: u64,
+        keys: &MissionKeys,
+        config: &MissionConfig,
+        viz_every: u32,
+    ) -> Self {
+        let mut m = Self {
             mission_id,
+            mission: keys.name().to_owned(),
             config_json: serde_json::to_string(config).expect("a MissionConfig is plain data"),
             viz_every,
+            auth: Vec::new(),
+        };
+        let tags: Vec<u8> = keys
+            .all()
+            .flat_map(|k| k.tag(Self::KIND, |w| auth::write_body(&m, w)))
+            .collect();
+        m.auth = tags;
+        m
+    }
+
+    const KIND: &'static str = "argus_msgs/msg/MissionSpec";
+
+    /// Checks that this is mission `name`'s spec, tagged for `role` under `key` (the node's
+    /// own), and returns its configuration, parsed and validated.
+    pub fn open(&mut self, name: &str, role: Role, key: &Key) -> Result<MissionConfig, WireError> {
+        if self.mission != name {
+            return Err(WireError::Field {
+                field: "mission",
+                value: format!("{:?}", self.mission),
+                allowed: format!("{name:?}, the mission this node was started for"),
+            });
+        }
+        let config = self.config()?;
+        let slot = MissionKeys::slot(role, config.uavs as usize) * TAG_LEN;
+        let tags = std::mem::take(&mut self.auth);
+        let ok = tags.len() == (config.uavs as usize + 1) * TAG_LEN
+            && key.verify(
+                Self::KIND,
+                |w| auth::write_body(&*self, w),
+                &tags[slot..slot + TAG_LEN],
+            );
+        self.auth = tags;
+        if ok {
+            Ok(config)
+        } else {
+            Err(auth::forged(&role.to_string()))
         }
     }
 
@@ -637,6 +717,7 @@ mod tests {
             incarnation: 1,
             step: 9,
             action: 8,
+            auth: [0; TAG_LEN],
         };
         assert_eq!(
             a.into_action(&ctx, 9).unwrap(),
@@ -659,6 +740,7 @@ mod tests {
             step: 1,
             x: vec![0.5; 10],
             y: vec![50.0; 10],
+            auth: [0; TAG_LEN],
         };
         assert_eq!(t.clone().into_positions(&ctx, 1).unwrap().len(), 10);
         let mut nan = t.clone();

@@ -146,16 +146,24 @@ pub struct Float64MultiArray {
 }
 
 impl Float64MultiArray {
-    /// A one-dimensional array whose entries are named by `labels` (the dimension's label is
-    /// the names joined by `,`).
-    pub fn labelled(labels: &[&str], data: Vec<f64>) -> Self {
+    /// One row of `mission`'s figures: a 1 x n array whose first dimension is labelled with
+    /// the mission and whose second names the entries (`labels` joined by `,`).
+    pub fn of_mission(mission: &str, labels: &[&str], data: Vec<f64>) -> Self {
+        let n = data.len() as u32;
         Self {
             layout: MultiArrayLayout {
-                dim: vec![MultiArrayDimension {
-                    label: labels.join(","),
-                    size: data.len() as u32,
-                    stride: data.len() as u32,
-                }],
+                dim: vec![
+                    MultiArrayDimension {
+                        label: mission.to_owned(),
+                        size: 1,
+                        stride: n,
+                    },
+                    MultiArrayDimension {
+                        label: labels.join(","),
+                        size: n,
+                        stride: n,
+                    },
+                ],
                 data_offset: 0,
             },
             data,

@@ -15,6 +15,9 @@ use std::time::Duration;
 #[derive(Parser, Debug)]
 #[command(name = "target_sim_node", about = "The targets of an Argus mission.")]
 pub struct TargetSimArgs {
+    /// The mission and this node's key.
+    #[command(flatten)]
+    pub creds: mission::CredentialArgs,
     /// Timeouts.
     #[command(flatten)]
     pub join: mission::JoinArgs,
@@ -25,15 +28,26 @@ pub struct TargetSimArgs {
 
 /// Runs `target_sim_node`; `Ok(true)` when the mission completed, `Ok(false)` on a signal.
 pub fn run(args: TargetSimArgs) -> Result<bool> {
+    let key = args.creds.key()?;
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
         let watchdog = dds::DdsWatchdog::start();
         let (mut node, spinner) = dds::node(&context, "/", "target_sim_node")?;
         let mission::Joined {
             mission_id, config, ..
-        } = mission::join(&mut node, args.join.join_timeout(), &watchdog).await?;
+        } = mission::join(
+            &mut node,
+            args.join.join_timeout(),
+            &watchdog,
+            &mission::Credentials {
+                mission: args.creds.mission.clone(),
+                role: argus_auth::Role::TargetSim,
+                key: key.clone(),
+            },
+        )
+        .await?;
         tracing::info!(mission_id, targets = config.targets, "joined the mission");
-        let mut sim = TargetSimRuntime::new(&config, mission_id);
+        let mut sim = TargetSimRuntime::new(&config, mission_id).with_key(key);
         let states: Publisher<TargetStatesMsg> = dds::publisher::<TargetStatesMsg>(&mut node, names::TARGET_STATES, &qos::target_states())?;
         let metrics = mission::metrics(&mut node)?;
         let publish_ahead = |sim: &mut TargetSimRuntime, step: u32| -> Result<()> {
@@ -52,17 +66,20 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
         let outcome = loop {
             tokio::select! {
                 r = clock.next() => match r {
-                    Some(Ok((m, _))) if m.mission_id == mission_id => {
-                        if m.step >= config.steps {
+                    Some(Ok((m, _))) => match sim.clock(m) {
+                        Ok(step) if step >= config.steps => {
                             // Stay a moment so the world keeps every state it was sent.
                             tokio::time::sleep(Duration::from_millis(300)).await;
                             break Ok(true);
                         }
-                        if let Err(e) = publish_ahead(&mut sim, m.step) {
-                            break Err(e);
+                        Ok(step) => {
+                            if let Err(e) = publish_ahead(&mut sim, step) {
+                                break Err(e);
+                            }
                         }
-                    }
-                    Some(Ok((m, _))) => tracing::warn!("refused metrics of mission {}", m.mission_id),
+                        Err(e @ argus_msgs::WireError::Mission { .. }) => tracing::debug!("refused metrics: {e}"),
+                        Err(e) => tracing::warn!("refused metrics: {e}"),
+                    },
                     Some(Err(e)) => tracing::warn!("refused undecodable metrics: {e:?}"),
                     None => break Err(anyhow!("the metrics topic closed")),
                 },

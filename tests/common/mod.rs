@@ -3,8 +3,13 @@
 #![allow(dead_code)]
 
 use argus_runtime::MissionReport;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// UAV processes in the system tests' missions.
+pub const UAVS: usize = 5;
 
 pub fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -77,4 +82,149 @@ pub fn mission_sh(
         .args(world_opts)
         .output()
         .expect("launch_scripts/mission.sh runs")
+}
+
+/// Writes a fresh key folder for mission `name` with `uavs` UAVs (`world_node --write-keys`).
+pub fn write_keys(dir: &Path, name: &str, uavs: usize) {
+    let out = Command::new(bin("world_node"))
+        .arg("--write-keys")
+        .arg(dir)
+        .args(["--mission", name, "--set", &format!("uavs={uavs}")])
+        .output()
+        .expect("world_node runs");
+    assert!(
+        out.status.success(),
+        "world_node --write-keys: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// One mission's name and key folder.
+#[derive(Clone)]
+pub struct Team {
+    pub mission: String,
+    pub keys: PathBuf,
+}
+
+/// Processes started one by one inside a network namespace of their own: the nodes of one
+/// mission (and of more, [`Swarm::team`]), each mission with a fresh key folder.
+pub struct Swarm {
+    pub netns: String,
+    pub children: Vec<(String, Child)>,
+    pub dir: PathBuf,
+    pub team: Team,
+}
+
+impl Swarm {
+    pub fn new(name: &str) -> Self {
+        let netns = netns_name(name);
+        let status = Command::new(repo().join("launch_scripts/netns.sh"))
+            .args(["create", &netns])
+            .status()
+            .unwrap();
+        assert!(
+            status.success(),
+            "cannot create network namespace {netns} (root and iproute2 needed)"
+        );
+        let dir = run_dir(name);
+        let mission = format!("test-{name}");
+        let keys = dir.join("keys");
+        write_keys(&keys, &mission, UAVS);
+        Self {
+            netns,
+            children: Vec::new(),
+            dir,
+            team: Team { mission, keys },
+        }
+    }
+
+    /// Another mission in the same namespace, with its own key folder.
+    pub fn team(&self, mission: &str) -> Team {
+        let keys = self.dir.join(format!("keys-{mission}"));
+        write_keys(&keys, mission, UAVS);
+        Team {
+            mission: mission.to_owned(),
+            keys,
+        }
+    }
+
+    /// Starts `program` as `name` in the first mission: the nodes (`world_node`,
+    /// `target_sim_node`, `uav_N`) get the mission's name and their key file.
+    pub fn spawn(&mut self, name: &str, program: &Path, args: &[&str]) {
+        let key = match name {
+            "world_node" => Some("world".to_owned()),
+            "target_sim_node" => Some("target_sim".to_owned()),
+            n if n.starts_with("uav_") => Some(n.to_owned()),
+            _ => None,
+        };
+        let team = self.team.clone();
+        self.spawn_for(&team, name, key.as_deref(), program, args);
+    }
+
+    /// Starts `program` with the log `name`; with `key` (`world`, `target_sim`, `uav_N`), as
+    /// that node of `team`'s mission.
+    pub fn spawn_for(
+        &mut self,
+        team: &Team,
+        name: &str,
+        key: Option<&str>,
+        program: &Path,
+        args: &[&str],
+    ) {
+        let log = std::fs::File::create(self.dir.join(format!("{name}.log"))).unwrap();
+        let creds: Vec<String> = key.map_or_else(Vec::new, |k| {
+            let file = team.keys.join(format!("{k}.key"));
+            vec![
+                "--mission".to_owned(),
+                team.mission.clone(),
+                "--key-file".to_owned(),
+                file.display().to_string(),
+            ]
+        });
+        let child = Command::new("ip")
+            .args(["netns", "exec", &self.netns])
+            .arg(program)
+            .args(&creds)
+            .args(args)
+            .current_dir(repo())
+            .stdout(Stdio::piped())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        self.children.push((name.to_owned(), child));
+    }
+
+    pub fn child(&mut self, name: &str) -> &mut Child {
+        &mut self.children.iter_mut().find(|(n, _)| n == name).unwrap().1
+    }
+}
+
+impl Drop for Swarm {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.children {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        let _ = Command::new(repo().join("launch_scripts/netns.sh"))
+            .args(["delete", &self.netns])
+            .status();
+    }
+}
+
+/// Waits until `log` has a line containing `needle`.
+pub fn wait_for_line(log: &Path, needle: &str, timeout: Duration) {
+    let until = Instant::now() + timeout;
+    while Instant::now() < until {
+        if let Ok(f) = std::fs::File::open(log) {
+            if BufReader::new(f)
+                .lines()
+                .map_while(Result::ok)
+                .any(|l| l.contains(needle))
+            {
+                return;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("{} never logged {needle:?}", log.display());
 }

@@ -36,8 +36,9 @@ for i in range(uavs):
 rclpy.init()
 node = rclpy.create_node("argus_probe")
 scores = []
+missions = set()
 qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-node.create_subscription(Float64MultiArray, "/world/score", lambda m: scores.append(list(m.data)), qos)
+node.create_subscription(Float64MultiArray, "/world/score", lambda m: (scores.append(list(m.data)), missions.add(m.layout.dim[0].label)), qos)
 
 seen_nodes, seen_topics = set(), {}
 deadline = time.monotonic() + timeout
@@ -58,6 +59,7 @@ result = {
     "nodes": sorted(f"{ns.rstrip('/')}/{n}" for ns, n in seen_nodes),
     "topics": {n: seen_topics[n] for n in sorted(seen_topics)},
     "scores": scores[:5],
+    "missions": sorted(missions),
     "missing_nodes": missing_nodes,
     "missing_topics": missing_topics,
 }

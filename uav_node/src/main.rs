@@ -13,6 +13,7 @@ fn main() -> ExitCode {
             tracing::info!(
                 foreign = c.foreign,
                 stale = c.stale,
+                forged = c.forged,
                 malformed = c.malformed,
                 "mission completed"
             );

@@ -31,6 +31,9 @@ pub struct UavArgs {
     /// How an ONNX policy picks its action from the probabilities.
     #[arg(long, value_enum, default_value_t = Exec::Sample)]
     pub exec: Exec,
+    /// The mission and this node's key.
+    #[command(flatten)]
+    pub creds: mission::CredentialArgs,
     /// Timeouts.
     #[command(flatten)]
     pub join: mission::JoinArgs,
@@ -56,6 +59,7 @@ pub enum UavOutcome {
 /// Runs `uav_node` with `args`.
 pub fn run(args: UavArgs) -> Result<UavOutcome> {
     let policy = args.policy.load(args.exec)?;
+    let key = args.creds.key()?;
     if args.check {
         return Ok(UavOutcome::Checked);
     }
@@ -68,7 +72,17 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
             mission_id,
             config,
             viz_every,
-        } = mission::join(&mut node, args.join.join_timeout(), &watchdog).await?;
+        } = mission::join(
+            &mut node,
+            args.join.join_timeout(),
+            &watchdog,
+            &mission::Credentials {
+                mission: args.creds.mission.clone(),
+                role: argus_auth::Role::Uav(id),
+                key: key.clone(),
+            },
+        )
+        .await?;
         if u32::from(id) >= config.uavs {
             bail!("--id = {id}: must be below the mission's number of UAVs ({})", config.uavs);
         }
@@ -83,7 +97,8 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
             id,
             incarnation,
             policy.build(&config, id),
-        );
+        )
+        .with_key(key);
         let step_qos = qos::per_step();
         let sensing: Subscription<SensingMsg> = dds::subscription::<SensingMsg>(&mut node, &names::sensing(id), &step_qos)?;
         let inbox: Subscription<InboxMsg> = dds::subscription::<InboxMsg>(&mut node, &names::inbox(id), &step_qos)?;
@@ -113,7 +128,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                                 break Err(anyhow!("cannot publish tiles: {e:?}"));
                             }
                         }
-                        Err(e) => tracing::warn!("refused a sensing message: {e}"),
+                        Err(e) => refused("a sensing message", &e),
                     },
                     Some(Err(e)) => tracing::warn!("refused an undecodable sensing message: {e:?}"),
                     None => break Err(anyhow!("the sensing topic closed")),
@@ -143,7 +158,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                                     }
                                 }
                             }
-                            Err(e) => tracing::warn!("refused an inbox: {e}"),
+                            Err(e) => refused("an inbox", &e),
                         }
                     }
                     Some(Err(e)) => tracing::warn!("refused an undecodable inbox: {e:?}"),
@@ -166,4 +181,13 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         outcome
     })
     .context(format!("uav_node {id}"))
+}
+
+/// Logs a refused message: another mission's (expected where missions share a domain) at
+/// debug level, anything else as a warning.
+fn refused(what: &str, e: &argus_msgs::WireError) {
+    match e {
+        argus_msgs::WireError::Mission { .. } => tracing::debug!("refused {what}: {e}"),
+        _ => tracing::warn!("refused {what}: {e}"),
+    }
 }

@@ -22,7 +22,7 @@ fn main() -> ExitCode {
             );
             ExitCode::SUCCESS
         }
-        Ok(WorldOutcome::Checked) => ExitCode::SUCCESS,
+        Ok(WorldOutcome::Checked | WorldOutcome::KeysWritten) => ExitCode::SUCCESS,
         Ok(WorldOutcome::Interrupted(report)) => {
             eprintln!("world_node: interrupted at step {}", report.steps_run);
             ExitCode::from(130)

@@ -32,6 +32,14 @@ pub struct WorldArgs {
     /// The mission.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// The mission's name and the master key.
+    #[command(flatten)]
+    pub creds: argus_ros::mission::CredentialArgs,
+    /// Make a fresh key folder for this mission (its name, its number of UAVs) at DIR and
+    /// exit: DIR/world.key (the master key, for this node), DIR/target_sim.key and
+    /// DIR/uav_N.key. Refuses to overwrite keys.
+    #[arg(long, value_name = "DIR")]
+    pub write_keys: Option<PathBuf>,
     /// Id tagging every message of this mission (default: drawn from the clock).
     #[arg(long)]
     pub mission_id: Option<u64>,
@@ -91,6 +99,8 @@ pub enum WorldOutcome {
     Interrupted(MissionReport),
     /// `--check`: the options are valid.
     Checked,
+    /// `--write-keys`: the key folder was written.
+    KeysWritten,
 }
 
 /// Runs `world_node` with `args`.
@@ -98,6 +108,13 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
     let config = args.scenario.load()?;
     let pace = args.pace()?;
     let mission_id = args.mission_id.unwrap_or_else(argus_ros::mission::fresh_id);
+    let uavs = config.uavs as u16;
+    let name = args.creds.mission.clone();
+    if let Some(dir) = &args.write_keys {
+        argus_auth::write_key_folder(dir, &name, uavs).context("--write-keys")?;
+        return Ok(WorldOutcome::KeysWritten);
+    }
+    let keys = argus_auth::MissionKeys::derive(&args.creds.key()?, &name, uavs)?;
     dds::runtime()?.block_on(async {
         if args.check {
             if let Some(path) = &args.report {
@@ -109,12 +126,13 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
             return Ok(WorldOutcome::Checked);
         }
         let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
-        let spec = MissionSpecMsg::new(mission_id, &config, args.viz_every);
+        let spec = MissionSpecMsg::new(mission_id, &keys, &config, args.viz_every);
         if let Some(r) = &mut recorder {
             r.record(names::MISSION, &spec, Time::now().nanos())?;
         }
-        let uavs = config.uavs as u16;
-        let mut runtime = WorldRuntime::new(config, mission_id)?.with_external_targets();
+        let mut runtime = WorldRuntime::new(config, mission_id)?
+            .with_external_targets()
+            .with_keys(keys);
         // An unwritable report path fails now, not after the whole mission.
         if let Some(path) = &args.report {
             write_report(&runtime.report(), path)?;
@@ -136,6 +154,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                 .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
             if rebuilds == 0 {
                 tracing::info!(
+                    mission = %name,
                     mission_id,
                     uavs,
                     steps = runtime.config().steps,
@@ -159,6 +178,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                 );
             }
             let mut link = DdsLink {
+                mission: format!("mission={name} id={mission_id:016x}"),
                 endpoints: &world,
                 events: world.events(),
                 viz_every: args.viz_every,
@@ -463,6 +483,8 @@ fn per_uav<'a, M: DeserializeOwned + 'static>(
 
 /// [`WorldLink`] over the world's DDS endpoints, with visualization and recording.
 struct DdsLink<'a> {
+    /// The label naming the mission in `/world/score`.
+    mission: String,
     endpoints: &'a Endpoints,
     events: SelectAll<LocalBoxStream<'a, Event>>,
     viz_every: u32,
@@ -508,7 +530,8 @@ impl WorldLink for DdsLink<'_> {
     }
 
     fn send_metrics(&mut self, msg: MissionMetricsMsg) {
-        let score = Float64MultiArray::labelled(
+        let score = Float64MultiArray::of_mission(
+            &self.mission,
             &["step", "eta", "sigma", "beta"],
             vec![f64::from(msg.step), msg.eta, msg.sigma, msg.beta],
         );

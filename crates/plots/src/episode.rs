@@ -316,6 +316,7 @@ pub fn frames_from_recording(path: &Path, focus: usize) -> Result<(MissionConfig
         step: 0,
         x: genesis.targets().x.clone(),
         y: genesis.targets().y.clone(),
+        auth: Default::default(),
     });
     let mut metrics: Vec<Option<MissionMetricsMsg>> = vec![None; steps + 1];
     for (_, x) in rec.decode::<MissionMetricsMsg>("/world/metrics")? {

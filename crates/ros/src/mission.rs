@@ -1,13 +1,58 @@
 //! What `uav_node` and `target_sim_node` share: joining the mission the world publishes.
 
 use crate::dds::{self, names, qos};
-use anyhow::{bail, Result};
+use anyhow::{bail, Context as _, Result};
+use argus_auth::{Key, Role};
 use argus_core::MissionConfig;
 use argus_msgs::{MissionMetricsMsg, MissionSpecMsg};
 use clap::Args;
 use futures::StreamExt;
 use ros2_client::{Node, Subscription};
+use std::path::PathBuf;
 use std::time::Duration;
+
+/// The mission a node is started for, and its credentials (docs/security.md).
+#[derive(Args, Debug, Clone)]
+pub struct CredentialArgs {
+    /// The mission's name (1..=64 characters of A-Z, a-z, 0-9, '_' and '-'): the node joins
+    /// this mission and no other.
+    #[arg(long, value_parser = mission_name)]
+    pub mission: String,
+    /// This node's mission key, 64 hexadecimal digits, from `world_node --write-keys DIR`:
+    /// DIR/world.key for world_node, DIR/target_sim.key, DIR/uav_N.key for uav_node N.
+    #[arg(long, value_name = "FILE")]
+    pub key_file: Option<PathBuf>,
+}
+
+fn mission_name(s: &str) -> Result<String, String> {
+    argus_auth::check_mission_name(s)
+        .map(|()| s.to_owned())
+        .map_err(|e| e.to_string())
+}
+
+impl CredentialArgs {
+    /// The key from `--key-file`, which is required.
+    pub fn key(&self) -> Result<Key> {
+        let Some(path) = &self.key_file else {
+            bail!(
+                "--key-file FILE is required: make the mission's keys with \
+                 `world_node --write-keys DIR --mission {} --set uavs=N`",
+                self.mission
+            );
+        };
+        Key::read(path).context("--key-file")
+    }
+}
+
+/// What a node joins with: the mission's name, its role and its key.
+pub struct Credentials {
+    /// The mission's name.
+    pub mission: String,
+    /// The node's role.
+    pub role: Role,
+    /// The node's key.
+    pub key: Key,
+}
 
 /// How long a node following the world waits.
 #[derive(Args, Debug, Clone)]
@@ -43,20 +88,22 @@ pub struct Joined {
     pub viz_every: u32,
 }
 
-/// Waits for the world's mission spec (transient-local, so it arrives even if the world
-/// published it before this node started). Invalid specs are refused, logged, and waited past.
+/// Waits for the spec of the mission `creds` names (transient-local, so it arrives even if
+/// the world published it before this node started). Specs of other missions, with tags that
+/// do not verify under the node's key, or invalid, are refused, logged, and waited past.
 /// Gives up, with [`dds::DdsWatchdog::error`], if this process's DDS threads end meanwhile.
 pub async fn join(
     node: &mut Node,
     timeout: Duration,
     watchdog: &dds::DdsWatchdog,
+    creds: &Credentials,
 ) -> Result<Joined> {
     let sub = dds::subscription::<MissionSpecMsg>(node, names::MISSION, &qos::latched())?;
     let mut specs = std::pin::pin!(sub.async_stream());
     let wait = async {
         while let Some(r) = specs.next().await {
-            match r.map_err(|e| format!("{e:?}")).and_then(|(m, _)| {
-                m.config()
+            match r.map_err(|e| format!("{e:?}")).and_then(|(mut m, _)| {
+                m.open(&creds.mission, creds.role, &creds.key)
                     .map(|config| Joined {
                         mission_id: m.mission_id,
                         config,
@@ -81,8 +128,9 @@ pub async fn join(
         Ok(Ok(Some(joined))) => Ok(joined),
         Ok(Ok(None)) => bail!("the mission topic {} closed", names::MISSION),
         Err(_) => bail!(
-            "no mission on {} within {} s: is world_node running in this network namespace \
-             and ROS_DOMAIN_ID?",
+            "no mission {:?} on {} within {} s: is its world_node running in this network \
+             namespace and ROS_DOMAIN_ID, with the key folder this node's --key-file is from?",
+            creds.mission,
             names::MISSION,
             timeout.as_secs()
         ),

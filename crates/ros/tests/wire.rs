@@ -45,8 +45,28 @@ fn an_inbox_survives_cdr() {
         uav: 3,
         step: 30,
         deltas: deltas().into_iter().take(3).collect(),
+        auth: [7; 16],
     };
     let bytes = cdr_encoding::to_vec::<_, LittleEndian>(&inbox).unwrap();
     let (back, _) = cdr_encoding::from_bytes::<InboxMsg, LittleEndian>(&bytes).unwrap();
     assert_eq!(back, inbox);
+}
+
+#[test]
+fn a_sequence_longer_than_the_largest_mission_allows_is_refused_while_decoding() {
+    let msg = MapTilesMsg {
+        stamps: vec![1; argus_msgs::bounded::MAX_STAMPS],
+        ..MapTilesMsg::default()
+    };
+    let mut bytes = cdr_encoding::to_vec::<_, LittleEndian>(&msg).unwrap();
+    cdr_encoding::from_bytes::<MapTilesMsg, LittleEndian>(&bytes).expect("at the bound");
+    // One more stamp claimed (the length prefix of `stamps` follows the two empty tile
+    // sequences at byte offset 40), and the bytes for it.
+    let at = 40;
+    let n = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!(n as usize, argus_msgs::bounded::MAX_STAMPS);
+    bytes[at..at + 4].copy_from_slice(&(n + 1).to_le_bytes());
+    bytes.splice(at + 4..at + 4, [0u8, 0]);
+    let e = cdr_encoding::from_bytes::<MapTilesMsg, LittleEndian>(&bytes).unwrap_err();
+    assert!(format!("{e}").contains("at most"), "{e}");
 }

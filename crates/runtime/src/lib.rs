@@ -22,14 +22,15 @@ pub use driver::{drive, drive_observed, Incoming, MissionError, Pace, WorldLink}
 pub use replay::replay;
 pub use targets::TargetSimRuntime;
 
+use argus_auth::{Key, MissionKeys, Role};
 use argus_core::geometry::Footprint;
 use argus_core::relay::Relay;
 use argus_core::{
     Action, Agent, Cell, EpisodeMetrics, Grid, MapDelta, MissionConfig, Policy, Sensing, World,
 };
 use argus_msgs::{
-    InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, TargetStatesMsg, UavActionMsg,
-    WireContext, WireError,
+    Authenticated, InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, TargetStatesMsg,
+    UavActionMsg, WireContext, WireError,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -46,6 +47,10 @@ pub const TARGET_LOOKAHEAD: u32 = 512;
 pub struct Counters {
     /// Messages of another mission.
     pub foreign: u64,
+    /// Messages of this mission whose tag does not verify under the key of the node they
+    /// claim to be from (forged, or sent by a node speaking for another): refused.
+    #[serde(default)]
+    pub forged: u64,
     /// Messages of a step other than the current one (and not [`Counters::late`]).
     pub stale: u64,
     /// Answers of a UAV that arrived after the world had moved past their step (a slow
@@ -96,6 +101,7 @@ impl Counters {
                 field: "incarnation",
                 ..
             } => self.impostor += 1,
+            WireError::Field { field: "auth", .. } => self.forged += 1,
             WireError::Mission { .. } => self.foreign += 1,
             WireError::Field { field: "step", .. } => self.stale += 1,
             WireError::Delta(argus_core::maps::DeltaError::Future { .. }) => self.stale += 1,
@@ -197,6 +203,8 @@ pub struct MissionReport {
 pub struct WorldRuntime {
     config: Arc<MissionConfig>,
     ctx: WireContext,
+    /// The mission's credentials: messages are tagged and checked when set.
+    keys: Option<MissionKeys>,
     world: World,
     relay: Relay,
     tiles_in: Vec<bool>,
@@ -238,6 +246,7 @@ impl WorldRuntime {
             tracks: vec![world.uav_cells().to_vec()],
             world,
             ctx,
+            keys: None,
             tiles_in: vec![false; m],
             actions: vec![None; m],
             absent: vec![false; m],
@@ -259,6 +268,46 @@ impl WorldRuntime {
             sensing: Sensing::default(),
             delta: MapDelta::default(),
         })
+    }
+
+    /// Tags every message sent and checks the tag of every message received under the
+    /// mission's credentials (docs/security.md). `keys` must hold this mission's UAVs.
+    pub fn with_keys(mut self, keys: MissionKeys) -> Self {
+        assert!(
+            keys.of(Role::Uav(self.config.uavs as u16 - 1)).is_some(),
+            "keys for every UAV"
+        );
+        self.keys = Some(keys);
+        self
+    }
+
+    /// Checks the tag of a message that claims to come from `role`, when the mission is
+    /// authenticated. Another mission's message, or one from an unknown UAV id, is left to
+    /// the checks that follow (foreign, malformed).
+    fn authenticate<M: Authenticated>(
+        &mut self,
+        msg: &mut M,
+        mission: u64,
+        role: Role,
+    ) -> Result<(), WireError> {
+        let Some(keys) = &self.keys else {
+            return Ok(());
+        };
+        if mission != self.ctx.mission_id {
+            return Ok(());
+        }
+        match keys.of(role) {
+            Some(k) => argus_msgs::check(msg, k, &role.to_string()).inspect_err(|e| {
+                self.counters.refused(e);
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn seal<M: Authenticated>(&self, msg: &mut M, role: Role) {
+        if let Some(k) = self.keys.as_ref().and_then(|k| k.of(role)) {
+            argus_msgs::seal(msg, k);
+        }
     }
 
     /// Takes the targets' positions from a separate simulation ([`WorldRuntime::on_targets`])
@@ -298,7 +347,10 @@ impl WorldRuntime {
         (0..self.config.uavs as usize)
             .map(|i| {
                 self.world.sensing(i, &mut self.sensing);
-                SensingMsg::from_sensing(self.ctx.mission_id, i as u16, &self.sensing)
+                let mut msg =
+                    SensingMsg::from_sensing(self.ctx.mission_id, i as u16, &self.sensing);
+                self.seal(&mut msg, Role::Uav(i as u16));
+                msg
             })
             .collect()
     }
@@ -307,11 +359,13 @@ impl WorldRuntime {
     /// a repeat of tiles already taken this step is counted as a duplicate and ignored. Tiles
     /// of a new incarnation (a restarted uav_node) take over the UAV's id when its previous
     /// one is known dead (absent); the relay then sends it everything its peers hold.
-    pub fn on_tiles(&mut self, msg: MapTilesMsg) -> Result<(), WireError> {
+    pub fn on_tiles(&mut self, mut msg: MapTilesMsg) -> Result<(), WireError> {
         let step = self.world.step();
         let bytes = msg.payload_bytes();
         let incarnation = msg.incarnation;
         let sent_at = msg.step;
+        let (mission, whom) = (msg.mission_id, Role::Uav(msg.from_uav));
+        self.authenticate(&mut msg, mission, whom)?;
         self.heard_from(msg.mission_id, msg.from_uav, incarnation, sent_at);
         let result = msg.into_delta(&self.ctx, step).and_then(|d| {
             self.ctx.current_step(d.step, step)?;
@@ -436,12 +490,14 @@ impl WorldRuntime {
                 out.push(msg);
             }
         }
-        let inbox = InboxMsg {
+        let mut inbox = InboxMsg {
             mission_id: self.ctx.mission_id,
             uav: receiver,
             step,
             deltas: out,
+            auth: Default::default(),
         };
+        self.seal(&mut inbox, Role::Uav(receiver));
         self.inboxes[r] = Some(inbox.clone());
         inbox
     }
@@ -454,10 +510,12 @@ impl WorldRuntime {
     /// Phase 4: a UAV's action for the next step. It also acknowledges that step's inbox to
     /// the relay. A repeat is counted as a duplicate and ignored; an action of an incarnation
     /// other than the UAV's current one is refused.
-    pub fn on_action(&mut self, msg: UavActionMsg) -> Result<(), WireError> {
+    pub fn on_action(&mut self, mut msg: UavActionMsg) -> Result<(), WireError> {
         let incarnation = msg.incarnation;
         let sent_at = msg.step;
         let now = self.world.step();
+        let (mission, whom) = (msg.mission_id, Role::Uav(msg.uav));
+        self.authenticate(&mut msg, mission, whom)?;
         self.heard_from(msg.mission_id, msg.uav, incarnation, sent_at);
         let result = msg
             .into_action(&self.ctx, self.world.step())
@@ -496,7 +554,9 @@ impl WorldRuntime {
     /// A separate target simulation's positions for a coming step. Refused (and counted):
     /// another mission's, a step already passed or known, or more than
     /// [`TARGET_LOOKAHEAD`] steps ahead, and positions off the grid.
-    pub fn on_targets(&mut self, msg: TargetStatesMsg) -> Result<(), WireError> {
+    pub fn on_targets(&mut self, mut msg: TargetStatesMsg) -> Result<(), WireError> {
+        let (mission, whom) = (msg.mission_id, Role::TargetSim);
+        self.authenticate(&mut msg, mission, whom)?;
         let now = self.world.step();
         let step = msg.step;
         let result = match &self.external_targets {
@@ -587,13 +647,16 @@ impl WorldRuntime {
     /// metrics topic.
     pub fn metrics_msg(&self) -> MissionMetricsMsg {
         let m = self.world.running_metrics();
-        MissionMetricsMsg {
+        let mut msg = MissionMetricsMsg {
             mission_id: self.ctx.mission_id,
             step: self.world.step(),
             eta: m.eta,
             sigma: m.sigma,
             beta: m.beta,
-        }
+            auth: Default::default(),
+        };
+        self.seal(&mut msg, Role::TargetSim);
+        msg
     }
 
     /// Counts a message the transport refused (as malformed).
@@ -652,6 +715,8 @@ impl WorldRuntime {
 /// One UAV node's state: its agent (maps, stream) and its policy.
 pub struct UavRuntime {
     ctx: WireContext,
+    /// This UAV's mission key: messages are tagged and checked when set.
+    key: Option<Key>,
     incarnation: u64,
     agent: Agent,
     policy: Box<dyn Policy>,
@@ -678,6 +743,7 @@ impl UavRuntime {
         let fp = Arc::new(Footprint::of(&config));
         Self {
             ctx,
+            key: None,
             incarnation,
             agent: Agent::new(config, fp, id),
             policy,
@@ -685,6 +751,36 @@ impl UavRuntime {
             counters: Counters::default(),
             tiles: None,
             action: None,
+        }
+    }
+
+    /// Tags what this UAV sends and checks the tag of what it receives under its mission
+    /// key (docs/security.md).
+    pub fn with_key(mut self, key: Key) -> Self {
+        self.key = Some(key);
+        self
+    }
+
+    /// Checks the tag of a message of this mission addressed to this UAV (others are left to
+    /// the checks that follow).
+    fn authenticate<M: Authenticated>(
+        &mut self,
+        msg: &mut M,
+        mission: u64,
+        uav: u16,
+    ) -> Result<(), WireError> {
+        match &self.key {
+            Some(k) if mission == self.ctx.mission_id && uav == self.agent.id() => {
+                let whom = Role::Uav(uav).to_string();
+                argus_msgs::check(msg, k, &whom).inspect_err(|e| self.counters.refused(e))
+            }
+            _ => Ok(()),
+        }
+    }
+
+    fn seal<M: Authenticated>(&self, msg: &mut M) {
+        if let Some(k) = &self.key {
+            argus_msgs::seal(msg, k);
         }
     }
 
@@ -706,7 +802,9 @@ impl UavRuntime {
     /// Phases 1-2: takes this step's sensing and answers with its tiles. A repeat of the
     /// sensing last taken (the world resends what was not answered) gets the same tiles
     /// again; sensing of an earlier step is refused as stale.
-    pub fn on_sensing(&mut self, msg: SensingMsg) -> Result<MapTilesMsg, WireError> {
+    pub fn on_sensing(&mut self, mut msg: SensingMsg) -> Result<MapTilesMsg, WireError> {
+        let (mission, whom) = (msg.mission_id, msg.uav);
+        self.authenticate(&mut msg, mission, whom)?;
         let last = self.tiles.as_ref().map(|t| t.step);
         let s = msg
             .into_sensing(&self.ctx, self.agent.id())
@@ -731,6 +829,7 @@ impl UavRuntime {
         self.agent.publish(&mut self.delta);
         let mut out = MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta);
         out.incarnation = self.incarnation;
+        self.seal(&mut out);
         self.tiles = Some(out.clone());
         Ok(out)
     }
@@ -739,7 +838,9 @@ impl UavRuntime {
     /// answers with the action for the next step. A repeat of the inbox last taken gets the
     /// same action again (merging and acting happen once per step). An inbox of another
     /// mission, UAV or step (or before any sensing) is refused whole.
-    pub fn on_inbox(&mut self, inbox: InboxMsg) -> Result<UavActionMsg, WireError> {
+    pub fn on_inbox(&mut self, mut inbox: InboxMsg) -> Result<UavActionMsg, WireError> {
+        let (mission, whom) = (inbox.mission_id, inbox.uav);
+        self.authenticate(&mut inbox, mission, whom)?;
         if let Some(a) = self.action.filter(|a| {
             a.step == inbox.step && inbox.mission_id == self.ctx.mission_id && inbox.uav == a.uav
         }) {
@@ -763,13 +864,15 @@ impl UavRuntime {
             }
         }
         let action = self.agent.act(self.policy.as_mut());
-        let out = UavActionMsg {
+        let mut out = UavActionMsg {
             mission_id: self.ctx.mission_id,
             uav: self.agent.id(),
             incarnation: self.incarnation,
             step: now,
             action: action.index() as u8,
+            auth: Default::default(),
         };
+        self.seal(&mut out);
         self.action = Some(out);
         Ok(out)
     }

@@ -1,14 +1,16 @@
 //! The target simulation node's protocol: publish the targets' positions ahead of the world.
 
 use crate::TARGET_LOOKAHEAD;
+use argus_auth::{Key, Role};
 use argus_core::{MissionConfig, TargetSim};
-use argus_msgs::TargetStatesMsg;
+use argus_msgs::{MissionMetricsMsg, TargetStatesMsg, WireError};
 
 /// The state of `target_sim_node`: the mission's targets, simulated from its seed.
 pub struct TargetSimRuntime {
     mission_id: u64,
     steps: u32,
     sim: TargetSim,
+    key: Option<Key>,
 }
 
 impl TargetSimRuntime {
@@ -18,7 +20,30 @@ impl TargetSimRuntime {
             mission_id,
             steps: config.steps,
             sim: TargetSim::new(config),
+            key: None,
         }
+    }
+
+    /// Tags the states and checks the world's clock under this node's mission key
+    /// (docs/security.md).
+    pub fn with_key(mut self, key: Key) -> Self {
+        self.key = Some(key);
+        self
+    }
+
+    /// The world's step from a metrics message (the clock this node follows), if it is this
+    /// mission's and, when authenticated, its tag verifies.
+    pub fn clock(&self, mut msg: MissionMetricsMsg) -> Result<u32, WireError> {
+        if msg.mission_id != self.mission_id {
+            return Err(WireError::Mission {
+                got: msg.mission_id,
+                expected: self.mission_id,
+            });
+        }
+        if let Some(k) = &self.key {
+            argus_msgs::check(&mut msg, k, &Role::TargetSim.to_string())?;
+        }
+        Ok(msg.step)
     }
 
     /// The states to publish once the world is at `world_step`: every step not yet
@@ -29,12 +54,17 @@ impl TargetSimRuntime {
         while self.sim.current_step() < upto {
             self.sim.step();
             let t = self.sim.targets();
-            out.push(TargetStatesMsg {
+            let mut msg = TargetStatesMsg {
                 mission_id: self.mission_id,
                 step: self.sim.current_step(),
                 x: t.x.clone(),
                 y: t.y.clone(),
-            });
+                auth: Default::default(),
+            };
+            if let Some(k) = &self.key {
+                argus_msgs::seal(&mut msg, k);
+            }
+            out.push(msg);
         }
         out
     }

@@ -2,6 +2,7 @@
 //! simulator exactly, relay only within range, survive a UAV that dies, and count hostile
 //! messages without being affected by them.
 
+use argus_auth::{Key, MissionKeys, Role};
 use argus_core::{Cell, Episode, EpisodeMetrics, Mission, MissionConfig, PolicyFactory};
 use argus_msgs::{InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, UavActionMsg};
 use argus_policies::PolicySpec;
@@ -29,39 +30,68 @@ struct Outcome {
 
 const MISSION: u64 = 42;
 
-/// The world's side of the channels. `hostile`: with every sensing of UAV 0, queue a foreign,
-/// a stale and a malformed message.
+/// The keys of the authenticated test missions.
+fn mission_keys(cfg: &MissionConfig) -> MissionKeys {
+    MissionKeys::derive(&Key::from_bytes([3; 32]), "channels", cfg.uavs as u16).unwrap()
+}
+
+/// The world's side of the channels. `hostile` (an authenticated mission): with every sensing
+/// of UAV 0, queue a foreign message, a stale and a malformed one tagged under UAV 0's key,
+/// three forged ones (bad tags, and one UAV speaking for another) and a replay of UAV 0's
+/// tiles of the step before.
 struct ChannelLink {
     to_uavs: Vec<Sender<ToUav>>,
     from_uavs: Receiver<Incoming>,
-    hostile: bool,
+    hostile: Option<MissionKeys>,
     injected: VecDeque<Incoming>,
+    /// UAV 0's last tiles, replayed.
+    captured: Option<MapTilesMsg>,
     /// A separate target simulation, fed by the metrics as `target_sim_node` is.
     targets: Option<TargetSimRuntime>,
 }
 
 impl WorldLink for ChannelLink {
     fn send_sensing(&mut self, msg: SensingMsg) {
-        if self.hostile && msg.uav == 0 {
+        if let Some(keys) = self.hostile.as_ref().filter(|_| msg.uav == 0) {
             let step = msg.step;
+            let key = |i| keys.of(Role::Uav(i)).unwrap();
+            let action = |uav, step, action, key: Option<&Key>| {
+                let mut m = UavActionMsg {
+                    mission_id: MISSION,
+                    uav,
+                    incarnation: 1,
+                    step,
+                    action,
+                    auth: [0; 16],
+                };
+                if let Some(k) = key {
+                    argus_msgs::seal(&mut m, k);
+                }
+                Incoming::Action(m)
+            };
             self.injected.push_back(Incoming::Tiles(MapTilesMsg {
                 mission_id: MISSION + 1,
                 ..MapTilesMsg::default()
             }));
-            self.injected.push_back(Incoming::Action(UavActionMsg {
+            self.injected
+                .push_back(action(0, step + 7, 1, Some(key(0)))); // stale
+            self.injected.push_back(action(0, step, 200, Some(key(0)))); // malformed
+            self.injected.push_back(action(1, step, 1, None)); // forged: no tag
+            self.injected.push_back(action(2, step, 1, Some(key(1)))); // UAV 1 speaking for 2
+            self.injected.push_back(Incoming::Tiles(MapTilesMsg {
                 mission_id: MISSION,
-                uav: 0,
-                incarnation: 1,
-                step: step + 7,
-                action: 1,
-            }));
-            self.injected.push_back(Incoming::Action(UavActionMsg {
-                mission_id: MISSION,
-                uav: 0,
+                from_uav: 3,
                 incarnation: 1,
                 step,
-                action: 200,
-            }));
+                version: u32::MAX,
+                tile_ids: vec![0],
+                tile_versions: vec![u32::MAX],
+                stamps: vec![1; 64],
+                ..MapTilesMsg::default()
+            })); // forged: no tag
+            if let Some(old) = self.captured.take() {
+                self.injected.push_back(Incoming::Tiles(old)); // replayed
+            }
         }
         let _ = self.to_uavs[msg.uav as usize].send(ToUav::Sensing(msg));
     }
@@ -82,9 +112,16 @@ impl WorldLink for ChannelLink {
         if let Some(m) = self.injected.pop_front() {
             return Some(m);
         }
-        self.from_uavs
+        let m = self
+            .from_uavs
             .recv_timeout(until.saturating_duration_since(Instant::now()))
-            .ok()
+            .ok();
+        if let (Some(Incoming::Tiles(t)), Some(_)) = (&m, &self.hostile) {
+            if t.from_uav == 0 {
+                self.captured = Some(t.clone());
+            }
+        }
+        m
     }
 }
 
@@ -114,6 +151,10 @@ fn run_with(
     if separate_targets {
         world = world.with_external_targets();
     }
+    let keys = hostile.then(|| mission_keys(cfg));
+    if let Some(k) = &keys {
+        world = world.with_keys(k.clone());
+    }
     let (to_world, from_uavs) = channel::<Incoming>();
     let mut to_uavs = Vec::new();
     let mut handles = Vec::new();
@@ -123,6 +164,9 @@ fn run_with(
         let out = to_world.clone();
         let policy = spec.build(cfg, id);
         let mut uav = UavRuntime::new(cfg.clone(), MISSION, id, 1, policy);
+        if let Some(k) = &keys {
+            uav = uav.with_key(k.of(Role::Uav(id)).unwrap().clone());
+        }
         handles.push(thread::spawn(move || {
             for msg in rx {
                 match msg {
@@ -146,9 +190,16 @@ fn run_with(
     let mut link = ChannelLink {
         to_uavs,
         from_uavs,
-        hostile,
+        hostile: keys.clone(),
         injected: VecDeque::new(),
-        targets: separate_targets.then(|| TargetSimRuntime::new(cfg, MISSION)),
+        captured: None,
+        targets: separate_targets.then(|| {
+            let sim = TargetSimRuntime::new(cfg, MISSION);
+            match &keys {
+                Some(k) => sim.with_key(k.of(Role::TargetSim).unwrap().clone()),
+                None => sim,
+            }
+        }),
     };
     futures::executor::block_on(drive(&mut world, &mut link, pace))
         .expect("the world simulates its own targets");
@@ -262,9 +313,67 @@ fn hostile_messages_are_counted_and_change_nothing() {
     assert_eq!(out.tracks, clean.tracks);
     assert_eq!(out.metrics, clean.metrics);
     let steps = u64::from(cfg.steps) + 1;
-    assert_eq!(out.counters.foreign, steps);
-    assert_eq!(out.counters.stale, steps);
-    assert_eq!(out.counters.malformed, steps);
+    let c = &out.counters;
+    assert_eq!(c.foreign, steps);
+    assert_eq!(c.stale, steps);
+    assert_eq!(c.malformed, steps);
+    assert_eq!(c.forged, 3 * steps, "{c:?}");
+    assert_eq!(
+        c.late,
+        steps - 1,
+        "every replay but the first step's: {c:?}"
+    );
+    assert_eq!((c.duplicate, c.impostor), (0, 0), "{c:?}");
+}
+
+#[test]
+fn an_authenticated_mission_with_separate_targets_equals_the_in_process_run() {
+    let cfg = config();
+    let clean = in_process(&cfg, PolicySpec::Pamts);
+    let pace = Pace::Lockstep {
+        deadline: Duration::from_secs(30),
+    };
+    let out = run_with(&cfg, PolicySpec::Pamts, None, true, pace, true);
+    assert_eq!(out.tracks, clean.tracks);
+    assert_eq!(out.metrics, clean.metrics);
+}
+
+#[test]
+fn a_uav_refuses_forged_sensing_inboxes_and_clocks() {
+    let cfg = config();
+    let keys = mission_keys(&cfg);
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION)
+        .unwrap()
+        .with_keys(keys.clone());
+    let k1 = keys.of(Role::Uav(1)).unwrap().clone();
+    let mut uav = UavRuntime::new(cfg.clone(), MISSION, 1, 1, PolicySpec::Pamts.build(&cfg, 1))
+        .with_key(k1.clone());
+    let sensing = world.sensing().swap_remove(1);
+    let mut forged = sensing.clone();
+    forged.x = (forged.x + 1) % 50;
+    let e = uav.on_sensing(forged).unwrap_err();
+    assert!(e.to_string().contains("auth"), "{e}");
+    // Tagged under another UAV's key: refused too.
+    let mut other = sensing.clone();
+    argus_msgs::seal(&mut other, keys.of(Role::Uav(2)).unwrap());
+    assert!(uav.on_sensing(other).is_err());
+    let tiles = uav.on_sensing(sensing).unwrap();
+    world.on_tiles(tiles).unwrap();
+    let inbox = world.relay_for(1);
+    let mut bad = inbox.clone();
+    bad.step += 1;
+    assert!(uav.on_inbox(bad).is_err());
+    let action = uav.on_inbox(inbox).unwrap();
+    world.on_action(action).unwrap();
+    assert_eq!(uav.counters().forged, 3, "{:?}", uav.counters());
+    // The target simulation's clock.
+    let sim =
+        TargetSimRuntime::new(&cfg, MISSION).with_key(keys.of(Role::TargetSim).unwrap().clone());
+    let tick = world.metrics_msg();
+    assert_eq!(sim.clock(tick).unwrap(), 0);
+    let mut end = tick;
+    end.step = cfg.steps;
+    assert!(sim.clock(end).is_err(), "a forged end of the mission");
 }
 
 #[test]

@@ -1,0 +1,205 @@
+//! System tests of the mission's security (docs/security.md), every process in a private
+//! network namespace:
+//! - an intruder without the credentials, forging and replaying the mission's traffic from
+//!   the first step on, changes nothing (the tracks and metrics are the in-process run's) and
+//!   every refusal is counted;
+//! - two missions in one namespace and domain each run exactly their in-process mission.
+
+use argus_args::{Exec, PolicyArg};
+use argus_core::{Mission, MissionConfig};
+use argus_runtime::MissionReport;
+use std::time::Duration;
+
+mod common;
+
+use common::{bin, wait_for_line, Swarm, Team, UAVS};
+
+fn in_process(seed: u64) -> argus_core::Episode {
+    let config = MissionConfig {
+        uavs: UAVS as u32,
+        seed,
+        ..MissionConfig::default()
+    };
+    let policy = PolicyArg::Baseline(argus_policies::PolicySpec::Pamts)
+        .load(Exec::Sample)
+        .unwrap();
+    Mission::run(config, &policy).unwrap()
+}
+
+/// Starts the nodes of `team`'s mission (PAMTS, seed `seed`), logs prefixed with `prefix`,
+/// the world (unless it runs already) first; it writes `<prefix>report.json`.
+fn start_mission(swarm: &mut Swarm, team: &Team, prefix: &str, seed: u64, with_world: bool) {
+    let report = swarm.dir.join(format!("{prefix}report.json"));
+    let (uavs, seed) = (format!("uavs={UAVS}"), seed.to_string());
+    let world_args = [
+        "--set",
+        &uavs,
+        "--seed",
+        &seed,
+        "--report",
+        report.to_str().unwrap(),
+    ];
+    let world = bin("world_node");
+    if with_world {
+        swarm.spawn_for(
+            team,
+            &format!("{prefix}world_node"),
+            Some("world"),
+            &world,
+            &world_args,
+        );
+    }
+    swarm.spawn_for(
+        team,
+        &format!("{prefix}target_sim_node"),
+        Some("target_sim"),
+        &bin("target_sim_node"),
+        &[],
+    );
+    for i in 0..UAVS {
+        swarm.spawn_for(
+            team,
+            &format!("{prefix}uav_{i}"),
+            Some(&format!("uav_{i}")),
+            &bin("uav_node"),
+            &["--id", &i.to_string(), "--policy", "pamts"],
+        );
+    }
+}
+
+fn report_of(swarm: &mut Swarm, prefix: &str) -> MissionReport {
+    let status = swarm.child(&format!("{prefix}world_node")).wait().unwrap();
+    assert!(status.success(), "{prefix}world_node: {status}");
+    let path = swarm.dir.join(format!("{prefix}report.json"));
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
+    let mut swarm = Swarm::new("intrude");
+    let team = swarm.team.clone();
+    // The world first, then the intruder (which reads the public mission spec and publishes
+    // a forged one of the same name), then the mission's other nodes, which must pick the
+    // real spec.
+    let report = swarm.dir.join("report.json");
+    let uavs = format!("uavs={UAVS}");
+    swarm.spawn(
+        "world_node",
+        &bin("world_node"),
+        &[
+            "--set",
+            &uavs,
+            "--seed",
+            "11",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+    );
+    swarm.spawn("intruder", &bin("intruder"), &["--target", "0"]);
+    wait_for_line(
+        &swarm.dir.join("intruder.log"),
+        "forging",
+        Duration::from_secs(60),
+    );
+    start_mission(&mut swarm, &team, "", 11, false);
+    let r = report_of(&mut swarm, "");
+    let at = swarm
+        .children
+        .iter()
+        .position(|(n, _)| n == "intruder")
+        .unwrap();
+    let mut intruder = swarm.children.remove(at).1;
+    assert!(
+        intruder.wait().unwrap().success(),
+        "the intruder ran to the end"
+    );
+    let mut out = String::new();
+    std::io::Read::read_to_string(intruder.stdout.as_mut().unwrap(), &mut out).unwrap();
+    let sent: serde_json::Value = serde_json::from_str(&out).expect("the intruder's counts");
+
+    let reference = in_process(11);
+    assert!(r.complete, "the mission ran to its end");
+    assert_eq!(r.tracks, reference.tracks, "forgeries changed the tracks");
+    assert_eq!(
+        r.metrics, reference.metrics,
+        "forgeries changed the metrics"
+    );
+    let c = &r.counters;
+    assert!(
+        c.missed_actions
+            .iter()
+            .chain(&c.missed_tiles)
+            .all(|&n| n == 0),
+        "{c:?}"
+    );
+    let n = |k: &str| sent[k].as_u64().unwrap_or(0);
+    assert!(
+        n("action") >= 100 && n("tiles") >= 100,
+        "the intruder forged all along: {sent}"
+    );
+    // Forged tiles, actions and target states reach the world; nearly all of them arrive
+    // while it runs, and every one that does is counted as forged.
+    let forged_sent = n("action") + n("tiles") + n("targets");
+    assert!(
+        c.forged >= forged_sent / 2 && c.forged <= forged_sent,
+        "forged {} of {forged_sent} sent: {c:?}",
+        c.forged
+    );
+    // Replays of genuine answers are authentic copies: counted as repeats or late, and
+    // ignored.
+    assert!(n("replayed_actions") + n("replayed_tiles") >= 100, "{sent}");
+    assert!(c.duplicate + c.late + c.stale >= 100, "{c:?}");
+    assert_eq!(c.impostor, 0, "{c:?}");
+    // UAV 0 refused the forged sensing and inboxes sent to it.
+    assert!(swarm.child("uav_0").wait().unwrap().success());
+    let log = std::fs::read_to_string(swarm.dir.join("uav_0.log")).unwrap();
+    let done = log
+        .lines()
+        .find(|l| l.contains("mission completed"))
+        .expect("uav_0 completed");
+    let refused: u64 = done
+        .split("forged=")
+        .nth(1)
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .expect("uav_0 logs what it refused as forged");
+    assert!(
+        refused >= (n("sensing") + n("inbox")) / 2 && refused <= n("sensing") + n("inbox"),
+        "uav_0 refused {refused} forged messages of {sent}"
+    );
+    eprintln!("intruder sent {sent}; world counters {c:?}; uav_0 refused {refused} as forged");
+}
+
+#[test]
+fn two_missions_in_one_namespace_each_run_their_own() {
+    let mut swarm = Swarm::new("twomissions");
+    let a = swarm.team.clone();
+    let b = swarm.team("test-second");
+    start_mission(&mut swarm, &a, "a_", 7, true);
+    start_mission(&mut swarm, &b, "b_", 8, true);
+    for (prefix, seed) in [("a_", 7), ("b_", 8)] {
+        let r = report_of(&mut swarm, prefix);
+        let reference = in_process(seed);
+        assert!(r.complete, "{prefix}: complete");
+        assert_eq!(r.config.seed, seed);
+        assert!(
+            r.tracks == reference.tracks,
+            "{prefix}: tracks: {:?}",
+            r.counters
+        );
+        assert_eq!(r.metrics, reference.metrics, "{prefix}: metrics");
+        let c = &r.counters;
+        assert!(
+            c.missed_actions
+                .iter()
+                .chain(&c.missed_tiles)
+                .all(|&n| n == 0),
+            "{c:?}"
+        );
+        assert!(
+            c.foreign > 0,
+            "{prefix}: the other mission's traffic was seen and refused: {c:?}"
+        );
+        assert_eq!(c.forged + c.impostor, 0, "{prefix}: {c:?}");
+    }
+}
