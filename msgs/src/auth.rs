@@ -13,10 +13,18 @@ pub trait Authenticated: Serialize {
     fn tag_mut(&mut self) -> &mut [u8; TAG_LEN];
 }
 
-/// The CDR body (little endian, as on the wire) that a tag covers.
+/// The CDR body (little endian, as on the wire) that a tag covers, encoded into a buffer of
+/// this thread's and written at once (the encoder writes each element on its own).
 pub(crate) fn write_body<M: Serialize>(msg: &M, w: &mut dyn std::io::Write) {
-    cdr_encoding::to_writer::<_, byteorder::LittleEndian, _>(w, msg)
-        .expect("a wire message serializes into a MAC");
+    thread_local! {
+        static BUF: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    BUF.with_borrow_mut(|buf| {
+        buf.clear();
+        cdr_encoding::to_writer::<_, byteorder::LittleEndian, _>(&mut *buf, msg)
+            .expect("a wire message encodes into memory");
+        w.write_all(buf).expect("a MAC takes any bytes");
+    });
 }
 
 /// Tags `msg` under `key`.

@@ -340,4 +340,24 @@ mod tests {
         assert!(e.contains("64 hexadecimal digits"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            cases: 500,
+            failure_persistence: None,
+            ..Default::default()
+        })]
+
+        /// Key files: arbitrary contents never panic, and only 64 hex digits are a key.
+        #[test]
+        fn arbitrary_key_files_are_refused_unless_64_hex_digits(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..200)) {
+            let path = std::env::temp_dir().join(format!("argus-key-fuzz-{}", std::process::id()));
+            std::fs::write(&path, &bytes).unwrap();
+            let read = Key::read(&path);
+            let text = String::from_utf8_lossy(&bytes);
+            let t = text.trim();
+            let is_key = t.len() == 64 && t.bytes().all(|b| b.is_ascii_hexdigit());
+            proptest::prop_assert_eq!(read.is_ok(), is_key && std::str::from_utf8(&bytes).is_ok());
+        }
+    }
 }

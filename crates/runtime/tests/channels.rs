@@ -46,13 +46,17 @@ struct ChannelLink {
     injected: VecDeque<Incoming>,
     /// UAV 0's last tiles, replayed.
     captured: Option<MapTilesMsg>,
+    /// The last step whose sensing of UAV 0 carried the injections.
+    injected_at: Option<u32>,
     /// A separate target simulation, fed by the metrics as `target_sim_node` is.
     targets: Option<TargetSimRuntime>,
 }
 
 impl WorldLink for ChannelLink {
     fn send_sensing(&mut self, msg: SensingMsg) {
-        if let Some(keys) = self.hostile.as_ref().filter(|_| msg.uav == 0) {
+        // Once per step: a resent sensing (a slow machine) is not injected again.
+        let first = msg.uav == 0 && self.injected_at.replace(msg.step) != Some(msg.step);
+        if let Some(keys) = self.hostile.as_ref().filter(|_| first) {
             let step = msg.step;
             let key = |i| keys.of(Role::Uav(i)).unwrap();
             let action = |uav, step, action, key: Option<&Key>| {
@@ -193,6 +197,7 @@ fn run_with(
         hostile: keys.clone(),
         injected: VecDeque::new(),
         captured: None,
+        injected_at: None,
         targets: separate_targets.then(|| {
             let sim = TargetSimRuntime::new(cfg, MISSION);
             match &keys {
