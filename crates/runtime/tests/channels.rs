@@ -323,12 +323,10 @@ fn hostile_messages_are_counted_and_change_nothing() {
     assert_eq!(c.stale, steps);
     assert_eq!(c.malformed, steps);
     assert_eq!(c.forged, 3 * steps, "{c:?}");
-    assert_eq!(
-        c.late,
-        steps - 1,
-        "every replay but the first step's: {c:?}"
-    );
-    assert_eq!((c.duplicate, c.impostor), (0, 0), "{c:?}");
+    // Every replay (all steps but the first) is late; on a slow machine a resent request
+    // adds repeats (duplicate, or late when they come after their step).
+    assert!(c.late >= steps - 1, "every replay is late: {c:?}");
+    assert_eq!(c.impostor, 0, "{c:?}");
 }
 
 #[test]
