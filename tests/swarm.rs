@@ -244,6 +244,26 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
         4,
         "[step, eta, sigma, beta]: {score}"
     );
+    // The nodes log to /rosout too.
+    let loggers = seen["loggers"].as_object().unwrap();
+    for n in ["world_node", "uav_node", "target_sim_node"] {
+        assert!(loggers.contains_key(n), "{n} on /rosout: {loggers:?}");
+    }
+    // world_node's parameters are the mission's, and read-only.
+    let params = &seen["parameters"];
+    assert_eq!(params["uavs"], 5, "{params}");
+    assert_eq!(params["steps"], 500, "{params}");
+    assert_eq!(params["mission"], "test-rclpy", "{params}");
+    assert_eq!(params["rate_hz"], 50.0, "{params}");
+    assert_eq!(params["reward.local_tracking"], 0.6, "{params}");
+    assert_eq!(seen["set_refused"]["successful"], false, "{seen}");
+    assert!(
+        seen["set_refused"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("read-only"),
+        "{seen}"
+    );
     let missions = seen["missions"].as_array().unwrap();
     assert_eq!(missions.len(), 1, "{missions:?}");
     assert!(
@@ -346,6 +366,7 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
             "argus_msgs/msg/TargetStates",
             40,
         ),
+        ("/tf".to_owned(), "tf2_msgs/msg/TFMessage", 41),
     ];
     for i in 0..UAVS {
         expected.push((format!("/uav_{i}/sensing"), "argus_msgs/msg/Sensing", 41));
@@ -373,7 +394,21 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
     // One message of every type decoded (and re-encoded to the same bytes) by rosbags from the
     // schemas in the file, which are the interface package's .msg files.
     let decoded = seen["decoded"].as_object().unwrap();
-    assert_eq!(decoded.len(), 11, "{decoded:?}");
+    assert_eq!(decoded.len(), 12, "{decoded:?}");
+    // /tf places every UAV: map -> uav_N at its cell's centre, 2 m up, from step 0.
+    let start = &read_report(&dir).tracks[0];
+    let tf = seen["tf"].as_object().unwrap();
+    assert_eq!(tf.len(), UAVS, "{tf:?}");
+    for (i, c) in start.iter().enumerate() {
+        let t = &tf[&format!("uav_{i}")];
+        assert_eq!(t["parent"], "map");
+        let xyz: Vec<f64> = serde_json::from_value(t["xyz"].clone()).unwrap();
+        assert_eq!(
+            xyz,
+            [f64::from(c.x) + 0.5, f64::from(c.y) + 0.5, 2.0],
+            "uav_{i}"
+        );
+    }
     assert_eq!(
         decoded["argus_msgs/msg/MissionMetrics"]["fields"]["step"],
         0

@@ -235,6 +235,33 @@ pub struct PoseStamped {
     pub pose: Pose,
 }
 
+/// `geometry_msgs/msg/Transform`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`: `header.frame_id` -> `child_frame_id`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Header (the parent frame).
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The child's pose in the parent frame.
+    pub transform: Transform,
+}
+
+/// `tf2_msgs/msg/TFMessage`, the type of `/tf`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// Transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+
 /// `nav_msgs/msg/MapMetaData`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MapMetaData {
@@ -432,6 +459,24 @@ ros_type!(
     "std_msgs/Header header\nPose pose\n",
     [Header, Pose]
 );
+ros_type!(
+    Transform,
+    "geometry_msgs/msg/Transform",
+    "Vector3 translation\nQuaternion rotation\n",
+    [Vector3, Quaternion]
+);
+ros_type!(
+    TransformStamped,
+    "geometry_msgs/msg/TransformStamped",
+    "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
+    [Header, Transform]
+);
+ros_type!(
+    TFMessage,
+    "tf2_msgs/msg/TFMessage",
+    "geometry_msgs/TransformStamped[] transforms\n",
+    [TransformStamped]
+);
 ros_type!(MapMetaData, "nav_msgs/msg/MapMetaData", "builtin_interfaces/Time map_load_time\nfloat32 resolution\nuint32 width\nuint32 height\ngeometry_msgs/Pose origin\n", [Time, Pose]);
 ros_type!(
     OccupancyGrid,
@@ -525,7 +570,13 @@ macro_rules! messages {
     ($($t:ty),*) => { $(impl ros2_client::Message for $t {})* };
 }
 #[cfg(feature = "ros2")]
-messages!(Float64MultiArray, PoseStamped, OccupancyGrid, MarkerArray);
+messages!(
+    Float64MultiArray,
+    PoseStamped,
+    OccupancyGrid,
+    MarkerArray,
+    TFMessage
+);
 
 #[cfg(test)]
 mod tests {

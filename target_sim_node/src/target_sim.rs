@@ -32,7 +32,11 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
         let watchdog = dds::DdsWatchdog::start();
-        let (mut node, spinner) = dds::node(&context, "/", "target_sim_node")?;
+        let parameters = [(
+            "mission".to_owned(),
+            dds::ParameterValue::String(args.creds.mission.clone()),
+        )];
+        let (mut node, spinner) = dds::node(&context, "/", "target_sim_node", &parameters)?;
         let mission::Joined {
             mission_id, config, ..
         } = mission::join(

@@ -42,6 +42,7 @@ def brief(msg):
 
 store = get_typestore(Stores.EMPTY)
 counts, schemas, decoded = Counter(), {}, {}
+tf = None  # the first /tf message: parent frame, and each child frame's translation
 with open(sys.argv[1], "rb") as f:
     reader = make_reader(f)
     for schema, channel, message in reader.iter_messages():
@@ -55,5 +56,11 @@ with open(sys.argv[1], "rb") as f:
             # Serializing it again must give the very bytes Argus wrote.
             assert bytes(store.serialize_cdr(msg, schema.name)) == message.data, schema.name
             decoded[schema.name] = {"topic": channel.topic, "fields": brief(msg)}
+        if channel.topic == "/tf" and tf is None:
+            msg = store.deserialize_cdr(message.data, schema.name)
+            tf = {t.child_frame_id: {"parent": t.header.frame_id,
+                                     "xyz": [t.transform.translation.x, t.transform.translation.y,
+                                             t.transform.translation.z]}
+                  for t in msg.transforms}
 print(json.dumps({"topics": {t: {"schema": schemas[t], "count": counts[t]} for t in sorted(counts)},
-                  "decoded": decoded}))
+                  "decoded": decoded, "tf": tf}))

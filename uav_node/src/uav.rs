@@ -67,7 +67,13 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
     dds::runtime()?.block_on(async {
         let context = dds::context(&args.net)?;
         let watchdog = dds::DdsWatchdog::start();
-        let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node")?;
+        let parameters = [
+            ("mission".to_owned(), dds::ParameterValue::String(args.creds.mission.clone())),
+            ("id".to_owned(), dds::ParameterValue::Integer(i64::from(id))),
+            ("policy".to_owned(), dds::ParameterValue::String(args.policy.to_string())),
+            ("exec".to_owned(), dds::ParameterValue::String(format!("{:?}", args.exec).to_lowercase())),
+        ];
+        let (mut node, spinner) = dds::node(&context, &names::uav_ns(id), "uav_node", &parameters)?;
         let mission::Joined {
             mission_id,
             config,

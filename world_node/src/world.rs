@@ -5,7 +5,7 @@
 use anyhow::{bail, Context as _, Result};
 use argus_args::ScenarioArgs;
 use argus_msgs::std_types::{
-    Float64MultiArray, MarkerArray, OccupancyGrid, PoseStamped, RosType, Time,
+    Float64MultiArray, MarkerArray, OccupancyGrid, PoseStamped, RosType, TFMessage, Time,
 };
 use argus_msgs::{
     InboxMsg, MapTilesMsg, MissionMetricsMsg, MissionSpecMsg, SensingMsg, TargetStatesMsg,
@@ -137,6 +137,15 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         if let Some(path) = &args.report {
             write_report(&runtime.report(), path)?;
         }
+        // The mission as read-only parameters (`ros2 param dump /world_node`).
+        let mut parameters = dds::config_parameters(runtime.config());
+        parameters.extend([
+            ("mission".to_owned(), dds::ParameterValue::String(name.clone())),
+            ("mission_id".to_owned(), dds::ParameterValue::String(format!("{mission_id:016x}"))),
+            ("rate_hz".to_owned(), dds::ParameterValue::Double(args.rate_hz.unwrap_or(0.0))),
+            ("deadline_ms".to_owned(), dds::ParameterValue::Integer(args.deadline_ms as i64)),
+            ("viz_every".to_owned(), dds::ParameterValue::Integer(i64::from(args.viz_every))),
+        ]);
         let mut step_us = Vec::new();
         let mut checkpoint = Checkpoint::new(args.report.as_deref());
         let mut rebuilds = 0;
@@ -146,7 +155,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
             // and the mission goes on from the step it was at).
             let context = dds::context(&args.net)?;
             let watchdog = dds::DdsWatchdog::start();
-            let (mut node, spinner) = dds::node(&context, "/", "world_node")?;
+            let (mut node, spinner) = dds::node(&context, "/", "world_node", &parameters)?;
             let world = Endpoints::new(&mut node, uavs, recorder.is_some())?;
             world
                 .spec
@@ -312,6 +321,7 @@ struct Endpoints {
     actions: Vec<Subscription<UavActionMsg>>,
     targets: Subscription<TargetStatesMsg>,
     markers: Publisher<MarkerArray>,
+    tf: Publisher<TFMessage>,
     poses: Vec<Publisher<PoseStamped>>,
     /// The UAVs' recency maps, subscribed only to be recorded.
     maps: Vec<Subscription<OccupancyGrid>>,
@@ -330,6 +340,7 @@ impl Endpoints {
                 &qos::target_states(),
             )?,
             markers: dds::publisher::<MarkerArray>(node, names::MARKERS, &qos::viz())?,
+            tf: dds::publisher::<TFMessage>(node, names::TF, &qos::viz())?,
             sensing: Vec::new(),
             inbox: Vec::new(),
             tiles: Vec::new(),
@@ -563,6 +574,9 @@ impl WorldLink for DdsLink<'_> {
         let markers = viz::markers(truth, &self.trails, stamp);
         self.record(|| names::MARKERS, &markers);
         publish(&self.endpoints.markers, markers, "markers");
+        let tf = viz::transforms(truth.uav_cells(), stamp);
+        self.record(|| names::TF, &tf);
+        publish(&self.endpoints.tf, tf, "tf");
         for (i, &c) in truth.uav_cells().iter().enumerate() {
             let pose = viz::pose(c, stamp);
             self.record(|| names::pose(i as u16), &pose);

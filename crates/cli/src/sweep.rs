@@ -18,11 +18,12 @@ pub struct SweepArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(7..=10))]
     pub figure: u32,
     /// Comma-separated policies, baseline names or onnx:PATH
-    /// [default: a-cmommt,p-cmommt,pamts,random].
+    /// [default: a-cmommt,p-cmommt,pamts,random,onnx:models/policy.onnx, the shipped policy].
     #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
     pub policies: Vec<PolicyArg>,
-    /// How onnx: policies pick actions from their probabilities.
-    #[arg(long, value_enum, default_value_t = Exec::Sample)]
+    /// How onnx: policies pick actions from their probabilities (default: greedy, the shipped
+    /// policy's decision rule, as in the README's tables; `sample` as in docs/model.md §5).
+    #[arg(long, value_enum, default_value_t = Exec::Greedy)]
     pub exec: Exec,
     /// Episodes per (policy, value) point.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
@@ -72,7 +73,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     let base = args.scenario.load()?;
     let names: Vec<PolicyArg> = if args.policies.is_empty() {
-        PolicyArg::baselines()
+        let mut all = PolicyArg::baselines();
+        all.push(
+            "onnx:models/policy.onnx"
+                .parse()
+                .map_err(anyhow::Error::msg)?,
+        );
+        all
     } else {
         args.policies.clone()
     };

@@ -63,10 +63,14 @@ pub struct TrainArgs {
     /// Log (stdout and log.csv) every this many episodes.
     #[arg(long, default_value_t = 100)]
     pub log_every: u64,
-    /// Write a checkpoint every this many episodes (a multiple of --log-every); each one is also
-    /// kept as checkpoint-EPISODES.safetensors.
+    /// Write a checkpoint every this many episodes (a multiple of --log-every).
     #[arg(long, default_value_t = 100)]
     pub checkpoint_every: u64,
+    /// Also keep the checkpoint as checkpoint-EPISODES.safetensors every this many episodes
+    /// (a multiple of --checkpoint-every; 0: keep none), to export any of them later. About
+    /// 9 MB each.
+    #[arg(long, default_value_t = 500)]
+    pub keep_every: u64,
     /// Run folder: log.csv, curve.png, checkpoint.safetensors, policy weights.
     #[arg(long, default_value = "runs/train")]
     pub out: PathBuf,
@@ -217,6 +221,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             args.log_every
         );
     }
+    if !args.keep_every.is_multiple_of(args.checkpoint_every) {
+        bail!(
+            "--keep-every ({}) must be 0 or a multiple of --checkpoint-every ({})",
+            args.keep_every,
+            args.checkpoint_every
+        );
+    }
     plot::ensure_font()?;
     let holds_a_run = std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some());
     if holds_a_run && !args.resume {
@@ -270,6 +281,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     );
     bar.set_position(trainer.episodes_done());
     let started = Instant::now();
+    let resumed_at = trainer.episodes_done();
     let mut window = Vec::new();
     let mut next_log = (trainer.episodes_done() / args.log_every + 1) * args.log_every;
     let mut next_checkpoint =
@@ -301,10 +313,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         }
         if done >= next_checkpoint || trainer.is_done() {
             trainer.save(&checkpoint)?;
-            // Keep every checkpoint, so that any point of the curve can be exported.
-            let snapshot = args.out.join(format!("checkpoint-{done}.safetensors"));
-            std::fs::copy(&checkpoint, &snapshot)
-                .with_context(|| format!("cannot write {}", snapshot.display()))?;
+            // Keep some, so that those points of the curve can be exported.
+            if args.keep_every > 0 && (done.is_multiple_of(args.keep_every) || trainer.is_done()) {
+                let snapshot = args.out.join(format!("checkpoint-{done}.safetensors"));
+                std::fs::copy(&checkpoint, &snapshot)
+                    .with_context(|| format!("cannot write {}", snapshot.display()))?;
+            }
             next_checkpoint += args.checkpoint_every;
         }
     }
@@ -319,9 +333,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         selection: ActionSelection::Sample,
     };
     let summary = MetricsSummary::of(&evaluate(&eval_cfg, &factory, args.eval_episodes)?);
+    let done = trainer.episodes_done();
+    let trained = if resumed_at > 0 {
+        format!(
+            "trained {} episodes ({resumed_at} to {done})",
+            done - resumed_at
+        )
+    } else {
+        format!("trained {done} episodes")
+    };
     println!(
-        "trained {} episodes in {wall:.0} s; evaluation over {} episodes (seeds 0..): {summary}",
-        trainer.episodes_done(),
+        "{trained} in {wall:.0} s; evaluation over {} episodes (seeds 0..): {summary}",
         summary.episodes,
     );
     let report = serde_json::json!({

@@ -65,7 +65,7 @@ fn publish<M: serde::Serialize>(p: &ros2_client::Publisher<M>, m: M, sent: &mut 
 
 async fn run(args: &Args) -> Result<BTreeMap<&'static str, u64>> {
     let context = dds::context(&args.net)?;
-    let (mut node, spinner) = dds::node(&context, "/", "intruder")?;
+    let (mut node, spinner) = dds::node(&context, "/", "intruder", &[])?;
     let n = &mut node;
     let specs = dds::subscription::<MissionSpecMsg>(n, names::MISSION, &qos::latched())?;
     let real = tokio::time::timeout(Duration::from_secs(args.duration_s), async {

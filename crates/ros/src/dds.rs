@@ -5,6 +5,7 @@ use anyhow::{bail, Context as _, Result};
 use argus_msgs::std_types::RosType;
 use clap::Args;
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
+pub use ros2_client::parameters::ParameterValue;
 use ros2_client::qos::{Durability, History};
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -159,13 +160,39 @@ fn rustdds_threads() -> usize {
 /// A node's spinner task (graph events, parameter services).
 pub struct Spinner(tokio::task::JoinHandle<()>);
 
-/// A node `namespace/name` with its spinner running on the current tokio runtime.
-pub fn node(context: &Context, namespace: &str, name: &str) -> Result<(Node, Spinner)> {
+/// A node `namespace/name` with its spinner running on the current tokio runtime, the
+/// process's logs on its `/rosout` ([`crate::rosout`]) and `parameters` declared read-only
+/// (`ros2 param dump` shows them; setting one is refused). `use_sim_time` is ros2-client's
+/// own: it may be set, and changes nothing in a mission, whose clock is its step.
+pub fn node(
+    context: &Context,
+    namespace: &str,
+    name: &str,
+    parameters: &[(String, ParameterValue)],
+) -> Result<(Node, Spinner)> {
     let node_name = NodeName::new(namespace, name)
         .with_context(|| format!("bad node name {namespace}/{name}"))?;
+    let frozen = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let check = frozen.clone();
+    let mut options = NodeOptions::new()
+        .enable_rosout(true)
+        .parameter_validator(Box::new(move |name, _| {
+            if check.load(std::sync::atomic::Ordering::SeqCst) {
+                Err(format!(
+                    "parameter {name} is read-only: it describes the running mission"
+                ))
+            } else {
+                Ok(())
+            }
+        }));
+    for (k, v) in parameters {
+        options = options.declare_parameter(k, v.clone());
+    }
     let mut node = context
-        .new_node(node_name, NodeOptions::new().enable_rosout(false))
+        .new_node(node_name, options)
         .with_context(|| format!("cannot create node {namespace}/{name}"))?;
+    frozen.store(true, std::sync::atomic::Ordering::SeqCst);
+    crate::rosout::attach(node.logging_handle());
     let spinner = node.spinner().context("cannot create the node's spinner")?;
     let task = tokio::spawn(async move {
         if let Err(e) = spinner.spin().await {
@@ -179,9 +206,44 @@ pub fn node(context: &Context, namespace: &str, name: &str) -> Result<(Node, Spi
 /// its publishers and subscriptions, which the caller has dropped), then its spinner, then
 /// the participant.
 pub async fn close(node: Node, spinner: Spinner, context: Context) {
+    crate::rosout::detach();
     drop(node);
     let _ = tokio::time::timeout(std::time::Duration::from_secs(1), spinner.0).await;
     drop(context);
+}
+
+/// A mission configuration as parameters: every field of the scenario file under its key
+/// (`reward.local_tracking` for nested ones); integers beyond `i64` as strings.
+pub fn config_parameters(config: &argus_core::MissionConfig) -> Vec<(String, ParameterValue)> {
+    fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, ParameterValue)>) {
+        use serde_json::Value;
+        let value = match v {
+            Value::Object(map) => {
+                for (k, v) in map {
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
+                    flatten(&key, v, out);
+                }
+                return;
+            }
+            Value::Bool(b) => ParameterValue::Boolean(*b),
+            Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+                (Some(i), _) => ParameterValue::Integer(i),
+                (None, Some(f)) if !n.is_u64() => ParameterValue::Double(f),
+                _ => ParameterValue::String(n.to_string()),
+            },
+            Value::String(s) => ParameterValue::String(s.clone()),
+            other => ParameterValue::String(other.to_string()),
+        };
+        out.push((prefix.to_owned(), value));
+    }
+    let mut out = Vec::new();
+    let json = serde_json::to_value(config).expect("a MissionConfig is plain data");
+    flatten("", &json, &mut out);
+    out
 }
 
 /// The QoS of each topic.
@@ -271,6 +333,8 @@ pub mod names {
 
     /// World markers (`visualization_msgs/MarkerArray`).
     pub const MARKERS: &str = "/world/markers";
+    /// Transforms `map` -> `uav_N` (`tf2_msgs/TFMessage`).
+    pub const TF: &str = "/tf";
 
     /// World -> all: UAV `id`'s pose (`geometry_msgs/PoseStamped`).
     pub fn pose(id: u16) -> String {
@@ -306,17 +370,25 @@ pub mod names {
 /// The default log filter. `ros2_client::node` reports every matched-count query made before
 /// discovery has completed as an error; the nodes poll those counts while peers join.
 /// ONNX Runtime's own INFO lines (about 110 per session) are left out too.
+/// ros2-client echoes every `/rosout` message to tracing as `[rosout] ...`: left out too.
 pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=error,ros2_client=warn,ros2_client::node=off,\
-                                      ros2_client::distributions=error,ort=warn";
+                                      ros2_client::distributions=error,ros2_client::rosout=off,\
+                                      ort=warn";
 
-/// Logs to stderr; `RUST_LOG` overrides [`DEFAULT_LOG_FILTER`].
+/// Logs to stderr and, once the node exists, to `/rosout`; `RUST_LOG` overrides
+/// [`DEFAULT_LOG_FILTER`].
 pub fn init_logging() {
+    use tracing_subscriber::layer::SubscriberExt as _;
+    use tracing_subscriber::util::SubscriberInitExt as _;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| DEFAULT_LOG_FILTER.into());
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let stderr = tracing_subscriber::fmt::layer()
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
-        .with_writer(std::io::stderr)
+        .with_writer(std::io::stderr);
+    let _ = tracing_subscriber::registry()
+        .with(filter)
+        .with(stderr)
+        .with(crate::rosout::RosoutLayer)
         .try_init();
 }
 

@@ -1,7 +1,7 @@
 //! The DDS glue the three Argus nodes share, over ros2-client/RustDDS: the participant and
 //! its network ([`dds`]), the QoS of each topic and the topic names ([`dds::qos`],
 //! [`dds::names`]), joining the mission the world publishes ([`mission`]), and the standard
-//! visualization messages ([`viz`]). Each node's own loop lives in its crate: `world_node/`,
+//! visualization messages and `/tf` ([`viz`]), and the logs on `/rosout` ([`rosout`]). Each node's own loop lives in its crate: `world_node/`,
 //! `target_sim_node/`, `uav_node/`.
 //!
 //! Topics (REP-144: one namespace per UAV): `/argus/mission`, `/world/metrics` (and
@@ -11,4 +11,5 @@
 
 pub mod dds;
 pub mod mission;
+pub mod rosout;
 pub mod viz;

@@ -5,7 +5,7 @@
 use argus_core::{Cell, FovShape, Knowledge, World};
 use argus_msgs::std_types::{
     ColorRGBA, Header, MapMetaData, Marker, MarkerArray, OccupancyGrid, Point, Pose, PoseStamped,
-    Time, Vector3,
+    TFMessage, Time, Transform, TransformStamped, Vector3,
 };
 use std::collections::VecDeque;
 
@@ -200,6 +200,36 @@ pub fn pose(cell: Cell, stamp: Time) -> PoseStamped {
     }
 }
 
+/// The frame of UAV `i` (child of [`FRAME`] on `/tf`).
+pub fn uav_frame(i: usize) -> String {
+    format!("uav_{i}")
+}
+
+/// `/tf`: `map` -> `uav_N` for every UAV, at its pose.
+pub fn transforms(cells: &[Cell], stamp: Time) -> TFMessage {
+    TFMessage {
+        transforms: cells
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| {
+                let p = centre(c, UAV_ALTITUDE);
+                TransformStamped {
+                    header: header(stamp),
+                    child_frame_id: uav_frame(i),
+                    transform: Transform {
+                        translation: Vector3 {
+                            x: p.x,
+                            y: p.y,
+                            z: p.z,
+                        },
+                        ..Transform::default()
+                    },
+                }
+            })
+            .collect(),
+    }
+}
+
 /// A UAV's merged cell-recency map at step `now`: the age of each cell's last observation in
 /// steps (0 = seen now) clipped at [`RECENCY_HORIZON`] and scaled to 0..=100; -1 = never seen.
 pub fn recency_map(knowledge: &Knowledge, now: u32, stamp: Time) -> OccupancyGrid {
@@ -227,5 +257,31 @@ pub fn recency_map(knowledge: &Knowledge, now: u32, stamp: Time) -> OccupancyGri
             origin: Pose::default(),
         },
         data,
+    }
+}
+
+#[cfg(test)]
+mod rviz_config {
+    use crate::dds::names;
+
+    /// `launch_scripts/argus.rviz` shows only topics the nodes publish, in the frame they use.
+    #[test]
+    fn the_rviz_config_names_the_published_topics_and_the_fixed_frame() {
+        let text = include_str!("../../../launch_scripts/argus.rviz");
+        let published: Vec<String> = [names::MARKERS.to_owned(), names::TF.to_owned()]
+            .into_iter()
+            .chain((0..2).flat_map(|i| [names::map(i), names::pose(i)]))
+            .collect();
+        let topics: Vec<&str> = text
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix("Value: /"))
+            .collect();
+        assert!(topics.len() >= 4, "{topics:?}");
+        for t in topics {
+            let t = format!("/{t}");
+            assert!(published.contains(&t), "{t} is not published");
+        }
+        assert!(text.contains(&format!("Fixed Frame: {}", super::FRAME)));
+        assert!(text.contains("rviz_default_plugins/TF"));
     }
 }
