@@ -70,15 +70,30 @@ fn assert_same_run(r: &MissionReport, tracks: &[Vec<argus_core::Cell>], metrics:
     assert_eq!(&r.metrics, metrics, "metrics");
 }
 
-/// UAV `uav`'s misses lie in `from..=to`, and nobody else missed anything.
-fn assert_only_misses(r: &MissionReport, uav: u16, from: u32, to: u32) {
-    for m in &r.misses {
-        assert!(
-            m.uav == uav && (from..=to).contains(&m.step),
-            "{m:?} outside UAV {uav}'s {from}..={to}: {:?}",
-            r.counters
-        );
-    }
+/// Misses a busy machine may add to a real-time run outside any fault window: map tiles
+/// taken late (counted as `tiles`, then `tiles_late` at the same step; seen in clean-clone CI
+/// runs while other jobs ran), never an action.
+const SCHEDULING_SLACK: usize = 4;
+
+/// The misses of `uavs` lie in `from..=to`; outside that nobody missed an action, and at most
+/// [`SCHEDULING_SLACK`] tiles were late.
+fn assert_misses_within(r: &MissionReport, uavs: &[u16], from: u32, to: u32) {
+    let outside: Vec<_> = r
+        .misses
+        .iter()
+        .filter(|m| !(uavs.contains(&m.uav) && (from..=to).contains(&m.step)))
+        .collect();
+    let actions: Vec<_> = outside
+        .iter()
+        .filter(|m| m.what == Missed::Action)
+        .collect();
+    assert!(
+        actions.is_empty(),
+        "{actions:?} outside UAVs {uavs:?}'s {from}..={to}: {:?}",
+        r.counters
+    );
+    let tiles = outside.iter().filter(|m| m.what == Missed::Tiles).count();
+    assert!(tiles <= SCHEDULING_SLACK, "{outside:?}: {:?}", r.counters);
 }
 
 #[test]
@@ -89,7 +104,7 @@ fn real_time_a_killed_uav_costs_the_others_nothing() {
         &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
     );
     let r = assert_completed(&out, &dir);
-    assert_only_misses(&r, 2, 50, 150);
+    assert_misses_within(&r, &[2], 50, 150);
     assert!(r.counters.missed_actions[2] >= 90, "{:?}", r.counters);
     // The same mission in one process, without exactly the messages the world did without.
     let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
@@ -107,7 +122,7 @@ fn a_restarted_uav_node_rejoins_within_a_few_steps() {
     assert_eq!(r.counters.rejoins, vec![0, 0, 1, 0, 0]);
     let back = r.rejoins[0].step;
     assert!((50..=80).contains(&back), "rejoined at step {back}");
-    assert_only_misses(&r, 2, 50, back);
+    assert_misses_within(&r, &[2], 50, back);
     let log = std::fs::read_to_string(dir.join("uav_2_r50.log")).unwrap();
     assert!(log.contains("mission completed"), "{log}");
 }
@@ -121,9 +136,7 @@ fn a_paused_uav_node_takes_part_again() {
     );
     let r = assert_completed(&out, &dir);
     // 1 s at 20 Hz is 20 steps; a restart after lost DDS threads takes a few more.
-    assert_only_misses(&r, 2, 50, 100);
-    let after: Vec<_> = r.misses.iter().filter(|m| m.step > 100).collect();
-    assert!(after.is_empty(), "{after:?}");
+    assert_misses_within(&r, &[2], 50, 100);
 }
 
 #[test]
@@ -192,22 +205,8 @@ fn a_partitioned_host_costs_its_uavs_the_steps_it_was_cut_off_and_nobody_else_an
         &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
     );
     let r = assert_completed(&out, &dir);
-    // Host 1 holds UAVs 0, 2 and 4: cut off for 1 s at 20 Hz, about 20 steps each. Out of
-    // that window no UAV misses an action. Real time on a busy machine may still take a few
-    // tiles late (counted, `tiles` then `tiles_late` at the same step; seen at the first
-    // steps of a clean-clone CI run); a handful at most.
-    let outside: Vec<_> = r
-        .misses
-        .iter()
-        .filter(|m| !([0, 2, 4].contains(&m.uav) && (50..=80).contains(&m.step)))
-        .collect();
-    let actions: Vec<_> = outside
-        .iter()
-        .filter(|m| m.what == Missed::Action)
-        .collect();
-    assert!(actions.is_empty(), "{actions:?}: {:?}", r.counters);
-    let tiles = outside.iter().filter(|m| m.what == Missed::Tiles).count();
-    assert!(tiles <= 4, "{outside:?}: {:?}", r.counters);
+    // Host 1 holds UAVs 0, 2 and 4: cut off for 1 s at 20 Hz, about 20 steps each.
+    assert_misses_within(&r, &[0, 2, 4], 50, 80);
     for uav in [0, 2, 4] {
         let n = r.counters.missed_actions[uav];
         assert!((10..=30).contains(&n), "UAV {uav} missed {n} actions");

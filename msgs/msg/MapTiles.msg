@@ -11,7 +11,7 @@ uint32 step
 uint32 version
 uint32[] tile_ids
 uint32[] tile_versions
-# 64 raw stamps (step + 1, 0 = never) per tile, row-major within the tile.
+# 16 raw stamps (step + 1, 0 = never) per 4 x 4 tile, row-major within the tile.
 uint16[] stamps
 Sighting[] uav_sightings
 Sighting[] target_sightings

@@ -48,7 +48,7 @@ pub struct MapTilesMsg {
     /// Tile versions.
     #[serde(deserialize_with = "bounded::tiles")]
     pub tile_versions: Vec<u32>,
-    /// 64 raw stamps per tile.
+    /// `TILE_CELLS` (16) raw stamps per tile.
     #[serde(deserialize_with = "bounded::stamps")]
     pub stamps: Vec<u16>,
     /// MU sightings.
@@ -653,7 +653,7 @@ mod tests {
             step: 3,
             tile_ids: vec![0],
             tile_versions: vec![7],
-            stamps: vec![2; 64],
+            stamps: vec![2; argus_core::maps::TILE_CELLS],
             ..MapTilesMsg::default()
         };
         good.clone().into_delta(&ctx, 3).unwrap();
@@ -670,7 +670,7 @@ mod tests {
         .into_delta(&ctx, 3);
         assert!(e.unwrap_err().to_string().contains("from_uav"));
         let e = MapTilesMsg {
-            stamps: vec![2; 63],
+            stamps: vec![2; argus_core::maps::TILE_CELLS - 1],
             ..good.clone()
         }
         .into_delta(&ctx, 3);

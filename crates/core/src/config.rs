@@ -278,13 +278,14 @@ impl MissionConfig {
     }
 
     /// Bytes the maps of one in-process mission need, roughly: every UAV's maps and the relay's
-    /// mirror of them (MC as `u16` stamps in 8x8 tiles with versions, MU and MT as sighting
+    /// mirror of them (MC as `u16` stamps in tiles with versions, MU and MT as sighting
     /// tables of `sighting_window` rows), and the world's global stamps. A distributed mission
     /// spreads the same over its processes.
     pub fn memory_estimate(&self) -> u64 {
+        let side = crate::maps::TILE as u32;
         let tiles =
-            u64::from(self.grid_length.div_ceil(8)) * u64::from(self.grid_width.div_ceil(8));
-        let mc = tiles * (64 * 2 + 4);
+            u64::from(self.grid_length.div_ceil(side)) * u64::from(self.grid_width.div_ceil(side));
+        let mc = tiles * (crate::maps::TILE_CELLS as u64 * 2 + 4);
         let window = u64::from(self.sighting_window());
         let table = |ids: u64| window * (8 + 8 * ids.div_ceil(64).max(1) + 8 * ids);
         let knowledge = mc + table(u64::from(self.uavs)) + table(u64::from(self.targets));

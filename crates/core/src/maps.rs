@@ -15,7 +15,7 @@
 use crate::geometry::{Cell, Footprint, Grid};
 
 /// Side of a map tile, in cells.
-pub const TILE: i32 = 8;
+pub const TILE: i32 = 4;
 /// Cells per tile (edge tiles are padded with `0`).
 pub const TILE_CELLS: usize = (TILE * TILE) as usize;
 
@@ -221,6 +221,25 @@ impl SightingTable {
     /// Number of ids the table holds.
     pub fn ids(&self) -> usize {
         self.ids
+    }
+
+    /// Steps the table remembers.
+    pub fn window(&self) -> u32 {
+        self.window
+    }
+
+    /// Whether recording `s` would change nothing: its row holds a later step, or this step
+    /// with `s.id` at `s.cell` or a larger cell (the rule of [`Self::record`]).
+    #[inline]
+    pub fn covers(&self, s: Sighting) -> bool {
+        let r = (s.step % self.window) as usize;
+        let step1 = s.step + 1;
+        if self.row_step[r] != step1 {
+            return self.row_step[r] > step1;
+        }
+        let id = s.id as usize;
+        self.occupied[r * self.words + id / 64] >> (id % 64) & 1 == 1
+            && s.cell <= self.cells[r * self.ids + id]
     }
 
     /// Records a sighting, marking its row with `version` if it changed anything. A row keeps

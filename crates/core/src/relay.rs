@@ -1,15 +1,71 @@
 //! The radio, played by the world: it mirrors every UAV's published maps and hands each
-//! receiver exactly the tiles it has not yet received from each in-range peer.
+//! receiver, from each in-range peer, the tiles and sightings of the peer that tell it
+//! something new.
 //!
-//! A receiver's maps only grow, so the tiles it has acknowledged from a peer are already
-//! dominated; sending the rest makes every merge equal the full-map merge (docs/model.md §3.5)
-//! at delta bandwidth. What was sent counts only once the receiver acknowledges it
+//! A receiver's maps only grow, and each mirror is a lower bound of its UAV's maps (everything
+//! the UAV published, it still holds). So a tile of the sender that the receiver has
+//! acknowledged, or whose every cell the receiver's own mirror already matches, would change
+//! nothing in a merge; sending the rest makes every merge equal the full-map merge
+//! (docs/model.md §3.5) at the bandwidth of what is new to the receiver, not of everything
+//! its peers hold. What was sent counts only once the receiver acknowledges it
 //! ([`Relay::acknowledge`]): a lost or unanswered delivery is sent again, and merging by max
 //! makes the repeat harmless. A receiver that restarted with empty maps is forgotten
 //! ([`Relay::forget_receiver`]) and gets everything its peers hold.
 
-use crate::geometry::Grid;
-use crate::maps::{check_delta, DeltaError, MapDelta, SightingTable, TileLayout, TILE_CELLS};
+use crate::geometry::{Cell, Grid};
+use crate::maps::{
+    check_delta, DeltaError, MapDelta, Sighting, SightingTable, TileLayout, TILE_CELLS,
+};
+
+/// What one receiver will hold once it has merged the deliveries made to it so far this step,
+/// where that is more than its mirror: a later sender's tile or sighting that adds nothing to
+/// it is not sent again. Entries are valid only when their generation is the current one, so
+/// starting a receiver clears nothing.
+#[derive(Clone, Debug)]
+struct Promised {
+    receiver: usize,
+    generation: u32,
+    /// Per tile: the generation of its entry in `stamps`.
+    tile_gen: Vec<u32>,
+    stamps: Vec<u16>,
+    uavs: PromisedSightings,
+    targets: PromisedSightings,
+}
+
+/// Per (row of the sighting window, id): generation, `step + 1` and cell promised.
+#[derive(Clone, Debug)]
+struct PromisedSightings {
+    ids: usize,
+    window: u32,
+    entries: Vec<(u32, u32, Cell)>,
+}
+
+impl PromisedSightings {
+    fn new(ids: usize, window: u32) -> Self {
+        Self {
+            ids,
+            window,
+            entries: vec![(0, 0, Cell::default()); ids * window as usize],
+        }
+    }
+
+    /// Whether `s` adds nothing to `own` and what was promised in `generation`; otherwise it
+    /// is promised now (by the rule of [`SightingTable::record`]).
+    fn known(&mut self, generation: u32, own: &SightingTable, s: Sighting) -> bool {
+        if own.covers(s) {
+            return true;
+        }
+        let e = &mut self.entries[(s.step % self.window) as usize * self.ids + s.id as usize];
+        let step1 = s.step + 1;
+        if e.0 == generation && (e.1 > step1 || (e.1 == step1 && s.cell <= e.2)) {
+            return true;
+        }
+        if e.0 != generation || e.1 < step1 || s.cell > e.2 {
+            *e = (generation, step1, s.cell);
+        }
+        false
+    }
+}
 
 /// The relay's copy of one UAV's maps, with the sender's tile versions and, for sighting
 /// rows, the version of the delta that last changed them.
@@ -36,6 +92,7 @@ pub struct Relay {
     /// `pending[receiver * uavs + sender]`: highest sender tile version sent, not yet
     /// acknowledged.
     pending: Vec<u32>,
+    promised: Promised,
     tiles_relayed: u64,
 }
 
@@ -59,6 +116,14 @@ impl Relay {
             mirrors: vec![mirror; uavs],
             acked: vec![0; uavs * uavs],
             pending: vec![0; uavs * uavs],
+            promised: Promised {
+                receiver: 0,
+                generation: 0,
+                tile_gen: vec![0; layout.count()],
+                stamps: vec![0; layout.count() * TILE_CELLS],
+                uavs: PromisedSightings::new(uavs, window),
+                targets: PromisedSightings::new(targets, window),
+            },
             tiles_relayed: 0,
         }
     }
@@ -97,29 +162,68 @@ impl Relay {
         }
     }
 
-    /// Writes into `out` what `receiver` has not yet acknowledged of `sender`'s mirror; it
-    /// counts as received once [`Self::acknowledge`]d. The caller decides who is in range.
+    /// Starts this step's deliveries to `receiver`: call it once before them (the
+    /// deliveries of a step to one receiver are made one after another).
+    pub fn start_receiver(&mut self, receiver: usize) {
+        let p = &mut self.promised;
+        p.receiver = receiver;
+        p.generation += 1;
+    }
+
+    /// Writes into `out` what of `sender`'s mirror `receiver` has not acknowledged and would
+    /// learn from: tiles with a cell newer than in the receiver's mirror and in this step's
+    /// earlier deliveries to it, and sightings it holds neither. It counts as received once
+    /// [`Self::acknowledge`]d. The caller decides who is in range, and has called
+    /// [`Self::start_receiver`] for this step's deliveries to `receiver`.
     pub fn deliver(&mut self, receiver: usize, sender: usize, out: &mut MapDelta) {
+        debug_assert_eq!(self.promised.receiver, receiver, "start_receiver first");
         out.clear();
         let m = &self.mirrors[sender];
+        let own = &self.mirrors[receiver];
+        let promised = &mut self.promised;
+        let generation = promised.generation;
         let k = receiver * self.uavs + sender;
         let done = self.acked[k];
         out.from = sender as u16;
         out.step = m.step;
         out.version = m.version;
         for (id, &v) in m.tile_version.iter().enumerate() {
-            if v > done {
-                out.tile_ids.push(id as u32);
-                out.tile_versions.push(v);
-                out.stamps
-                    .extend_from_slice(&m.stamps[id * TILE_CELLS..(id + 1) * TILE_CELLS]);
+            if v <= done {
+                continue;
             }
+            let cells = id * TILE_CELLS..(id + 1) * TILE_CELLS;
+            let theirs = &m.stamps[cells.clone()];
+            let fresh = promised.tile_gen[id] == generation;
+            let known = if fresh {
+                &promised.stamps[cells.clone()]
+            } else {
+                &own.stamps[cells.clone()]
+            };
+            if theirs.iter().zip(known).all(|(s, r)| s <= r) {
+                continue;
+            }
+            if !fresh {
+                promised.stamps[cells.clone()].copy_from_slice(&own.stamps[cells.clone()]);
+                promised.tile_gen[id] = generation;
+            }
+            for (p, &s) in promised.stamps[cells.clone()].iter_mut().zip(theirs) {
+                *p = (*p).max(s);
+            }
+            out.tile_ids.push(id as u32);
+            out.tile_versions.push(v);
+            out.stamps.extend_from_slice(theirs);
         }
         self.tiles_relayed += out.tile_ids.len() as u64;
-        m.uavs
-            .for_each_changed(done, m.step, |s| out.uav_sightings.push(s));
-        m.targets
-            .for_each_changed(done, m.step, |s| out.target_sightings.push(s));
+        m.uavs.for_each_changed(done, m.step, |s| {
+            if !promised.uavs.known(generation, &own.uavs, s) {
+                out.uav_sightings.push(s);
+            }
+        });
+        m.targets.for_each_changed(done, m.step, |s| {
+            if !promised.targets.known(generation, &own.targets, s) {
+                out.target_sightings.push(s);
+            }
+        });
         self.pending[k] = self.pending[k].max(m.version);
     }
 
@@ -131,11 +235,21 @@ impl Relay {
         }
     }
 
-    /// `receiver` lost its maps (a restarted process): everything is to be sent again.
+    /// `receiver` lost its maps (a restarted process): its mirror is empty again, and
+    /// everything is to be sent again.
     pub fn forget_receiver(&mut self, receiver: usize) {
         let row = receiver * self.uavs..(receiver + 1) * self.uavs;
         self.acked[row.clone()].fill(0);
         self.pending[row].fill(0);
+        let m = &mut self.mirrors[receiver];
+        *m = Mirror {
+            step: 0,
+            version: 0,
+            stamps: vec![0; m.stamps.len()],
+            tile_version: vec![0; m.tile_version.len()],
+            uavs: SightingTable::new(self.uavs, m.uavs.window()),
+            targets: SightingTable::new(self.targets, m.targets.window()),
+        };
     }
 
     /// Tiles handed to receivers so far.

@@ -118,6 +118,7 @@ impl Mission {
             self.relay.accept_trusted(&self.delta);
         }
         for &r in &self.order {
+            self.relay.start_receiver(r);
             for &s in &self.order {
                 if self.world.in_range(r, s) {
                     self.relay.deliver(r, s, &mut self.delta);

@@ -174,7 +174,7 @@ fn hostile_deltas_are_refused_whole() {
         ..MapDelta::default()
     };
     assert!(k.merge(&d, 5).is_err(), "short tile");
-    d.stamps = vec![3; 64];
+    d.stamps = vec![3; argus_core::maps::TILE_CELLS];
     d.tile_ids = vec![999];
     assert!(k.merge(&d, 5).is_err(), "tile id");
     d.tile_ids = vec![0];
@@ -228,15 +228,35 @@ fn the_relay_refuses_foreign_and_future_deltas() {
     relay.accept(&d, 3).unwrap();
     // Receiver 0 gets sender 1's tiles until it acknowledges them, then nothing new.
     let mut out = MapDelta::default();
+    relay.start_receiver(0);
     relay.deliver(0, 1, &mut out);
     assert_eq!(out.tile_ids, d.tile_ids);
+    relay.start_receiver(0);
     relay.deliver(0, 1, &mut out);
     assert_eq!(out.tile_ids, d.tile_ids, "not acknowledged: sent again");
+    // Within one step, what an earlier delivery brings is not sent again by another sender.
+    let mut twin = d.clone();
+    twin.from = 2;
+    relay.accept(&twin, 3).unwrap();
+    relay.deliver(0, 2, &mut out);
+    assert!(out.tile_ids.is_empty(), "sender 1 already brings them");
     relay.acknowledge(0);
+    relay.start_receiver(0);
     relay.deliver(0, 1, &mut out);
     assert!(out.tile_ids.is_empty(), "already acknowledged");
+    // A receiver that holds a tile already (its own mirror) is not sent it.
+    let mut own = d.clone();
+    own.from = 3;
+    relay.accept(&own, 3).unwrap();
+    relay.start_receiver(3);
+    relay.deliver(3, 1, &mut out);
+    assert!(
+        out.tile_ids.is_empty(),
+        "receiver 3 published the same tiles"
+    );
     // A receiver that lost its maps gets everything again.
     relay.forget_receiver(0);
+    relay.start_receiver(0);
     relay.deliver(0, 1, &mut out);
     assert_eq!(out.tile_ids, d.tile_ids, "forgotten: everything again");
 }

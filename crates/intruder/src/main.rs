@@ -179,7 +179,7 @@ async fn run(args: &Args) -> Result<BTreeMap<&'static str, u64>> {
                     version: u32::MAX,
                     tile_ids: vec![0],
                     tile_versions: vec![u32::MAX],
-                    stamps: vec![(step + 1) as u16; 64],
+                    stamps: vec![(step + 1) as u16; argus_core::maps::TILE_CELLS],
                     ..MapTilesMsg::default()
                 };
                 publish(&tiles_out, tiles, sent.entry("tiles").or_default());

@@ -474,6 +474,7 @@ impl WorldRuntime {
             }
         }
         let mut out = Vec::new();
+        self.relay.start_receiver(r);
         for s in 0..self.config.uavs as usize {
             if self.world.in_range(r, s) {
                 self.relay.deliver(r, s, &mut self.delta);

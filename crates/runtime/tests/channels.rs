@@ -90,7 +90,7 @@ impl WorldLink for ChannelLink {
                 version: u32::MAX,
                 tile_ids: vec![0],
                 tile_versions: vec![u32::MAX],
-                stamps: vec![1; 64],
+                stamps: vec![1; argus_core::maps::TILE_CELLS],
                 ..MapTilesMsg::default()
             })); // forged: no tag
             if let Some(old) = self.captured.take() {
