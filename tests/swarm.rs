@@ -12,6 +12,7 @@
 use argus_args::{Exec, PolicyArg};
 use argus_core::{Mission, MissionConfig};
 use argus_runtime::MissionReport;
+use std::path::Path;
 use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
@@ -272,6 +273,67 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
             .unwrap()
             .starts_with("mission=test-rclpy id="),
         "the score names its mission: {missions:?}"
+    );
+}
+
+#[test]
+fn the_interface_package_built_from_pypi_decodes_the_live_argus_msgs_topics() {
+    // scripts/build_msgs.sh: argus_msgs from the pip Kilted wheels and cmake, no ROS 2.
+    let status = Command::new(repo().join("scripts/build_msgs.sh"))
+        .status()
+        .expect("scripts/build_msgs.sh runs");
+    assert!(status.success(), "scripts/build_msgs.sh failed");
+    let mut swarm = Swarm::new("msgs");
+    let report = swarm.dir.join("report.json");
+    let uavs_set = format!("uavs={UAVS}");
+    swarm.spawn(
+        "world_node",
+        &bin("world_node"),
+        &[
+            "--set",
+            &uavs_set,
+            "--set",
+            "steps=500",
+            "--rate-hz",
+            "50",
+            "--report",
+            report.to_str().unwrap(),
+        ],
+    );
+    swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
+    for i in 0..UAVS {
+        swarm.spawn(
+            &format!("uav_{i}"),
+            &bin("uav_node"),
+            &["--id", &i.to_string(), "--policy", "random"],
+        );
+    }
+    let setup = repo().join("target/argus_msgs_install/setup.sh");
+    let probe = format!(
+        ". {} && exec {} {} 30",
+        setup.display(),
+        repo().join(".venv-msgs/bin/python").display(),
+        repo().join("tests/ros/argus_msgs_probe.py").display()
+    );
+    swarm.spawn("argus_msgs_probe", Path::new("/bin/sh"), &["-c", &probe]);
+    let mut probe = swarm.children.pop().unwrap().1;
+    let status = probe.wait().unwrap();
+    let mut out = String::new();
+    std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
+    assert!(status.success(), "the probe decoded the topics: {out}");
+    let seen: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(swarm.child("world_node").wait().unwrap().success());
+    let r = read_report(&swarm.dir);
+    for m in seen["metrics"].as_array().unwrap() {
+        assert_eq!(m["mission_id"], r.mission_id, "{m}");
+        assert_eq!(m["auth"], 16, "{m}");
+    }
+    let inbox = &seen["inboxes"][0];
+    assert_eq!(inbox["uav"], 0, "{inbox}");
+    assert_eq!(
+        inbox["stamps"].as_u64().unwrap(),
+        inbox["tiles"].as_u64().unwrap() * argus_core::maps::TILE_CELLS as u64,
+        "{inbox}"
     );
 }
 
