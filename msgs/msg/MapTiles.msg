@@ -1,5 +1,5 @@
-# A UAV's map delta (argus_core::MapDelta): the tiles of its cell-recency map that changed
-# since a version, with their versions, and the sightings of the rows that changed.
+# A UAV's map delta (argus_core::MapDelta): cells of the tiles of its cell-recency map (what
+# its sensing changed, or what the relay has new for a receiver), and sightings.
 uint64 mission_id
 # The UAV whose knowledge this is.
 uint16 from_uav
@@ -7,11 +7,13 @@ uint16 from_uav
 # 0 in the deltas the world relays.
 uint64 incarnation
 uint32 step
-# Highest tile version of the sender when the delta was taken.
+# Highest tile version of the sender when the delta was taken (the relay's mirror of the
+# sender takes it for what changes).
 uint32 version
 uint32[] tile_ids
-uint32[] tile_versions
-# 16 raw stamps (step + 1, 0 = never) per 4 x 4 tile, row-major within the tile.
+# Per tile: which of its 16 cells (4 x 4, row-major) follow in `stamps`: bit i for cell i.
+uint16[] tile_masks
+# The raw stamps (step + 1, 0 = never) of the selected cells, tile after tile, in cell order.
 uint16[] stamps
 Sighting[] uav_sightings
 Sighting[] target_sightings

@@ -45,10 +45,10 @@ pub struct MapTilesMsg {
     /// Tile ids.
     #[serde(deserialize_with = "bounded::tiles")]
     pub tile_ids: Vec<u32>,
-    /// Tile versions.
+    /// Per tile: which of its `TILE_CELLS` (16) cells follow in `stamps` (bit i: cell i).
     #[serde(deserialize_with = "bounded::tiles")]
-    pub tile_versions: Vec<u32>,
-    /// `TILE_CELLS` (16) raw stamps per tile.
+    pub tile_masks: Vec<u16>,
+    /// The raw stamps of the selected cells, tile after tile.
     #[serde(deserialize_with = "bounded::stamps")]
     pub stamps: Vec<u16>,
     /// MU sightings.
@@ -374,7 +374,7 @@ impl MapTilesMsg {
         let mut c = CdrSize::new();
         c.prim(8).prim(2).prim(8).prim(4).prim(4);
         c.seq(self.tile_ids.len(), 4)
-            .seq(self.tile_versions.len(), 4)
+            .seq(self.tile_masks.len(), 2)
             .seq(self.stamps.len(), 2)
             .sightings(self.uav_sightings.len())
             .sightings(self.target_sightings.len());
@@ -392,7 +392,7 @@ impl MapTilesMsg {
             step: d.step,
             version: d.version,
             tile_ids: d.tile_ids.clone(),
-            tile_versions: d.tile_versions.clone(),
+            tile_masks: d.tile_masks.clone(),
             stamps: d.stamps.clone(),
             uav_sightings: d.uav_sightings.iter().map(|&s| s.into()).collect(),
             target_sightings: d.target_sightings.iter().map(|&s| s.into()).collect(),
@@ -410,7 +410,7 @@ impl MapTilesMsg {
             step: self.step,
             version: self.version,
             tile_ids: self.tile_ids,
-            tile_versions: self.tile_versions,
+            tile_masks: self.tile_masks,
             stamps: self.stamps,
             uav_sightings: self.uav_sightings.into_iter().map(Into::into).collect(),
             target_sightings: self.target_sightings.into_iter().map(Into::into).collect(),
@@ -652,7 +652,7 @@ mod tests {
             from_uav: 1,
             step: 3,
             tile_ids: vec![0],
-            tile_versions: vec![7],
+            tile_masks: vec![argus_core::maps::ALL_CELLS],
             stamps: vec![2; argus_core::maps::TILE_CELLS],
             ..MapTilesMsg::default()
         };

@@ -24,7 +24,7 @@ def check():
                                  beta=-2.25, auth=list(range(200, 216)))
     tiles = msg.MapTiles(
         mission_id=7, from_uav=3, incarnation=2**40 + 1, step=99, version=12,
-        tile_ids=[0, 5, 17], tile_versions=[1, 9, 12], stamps=list(range(3 * 64)),
+        tile_ids=[0, 5, 17], tile_masks=[0xFFFF, 0x0001, 0x8421], stamps=list(range(16 + 1 + 4)),
         uav_sightings=[msg.Sighting(id=1, step=98, x=-4, y=10)],
         target_sightings=[msg.Sighting(id=0, step=99, x=3, y=-7),
                           msg.Sighting(id=2, step=97, x=0, y=0)],

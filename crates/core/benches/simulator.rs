@@ -5,7 +5,7 @@
 //! After the criterion groups the bench times both simulators once more with `Instant` and
 //! prints the ratio fast / naive (skipped under `cargo test` and when a filter excludes it).
 
-use argus_core::maps::{Knowledge, MapDelta, ObsParams, TILE_CELLS};
+use argus_core::maps::{Knowledge, MapDelta, ObsParams, ALL_CELLS, TILE_CELLS};
 use argus_core::{Action, Mission, MissionConfig, VecMission};
 use criterion::{BatchSize, BenchmarkId, Criterion, SamplingMode, Throughput};
 use rand::{Rng as _, SeedableRng};
@@ -516,12 +516,10 @@ fn maps(c: &mut Criterion) {
         target_sightings: typical.target_sightings.clone(),
         ..MapDelta::default()
     };
-    for (id, &v) in sender.tile_versions().iter().enumerate() {
-        full.tile_ids.push(id as u32);
-        full.tile_versions.push(v);
-        let start = full.stamps.len();
-        full.stamps.resize(start + TILE_CELLS, 0);
-        layout.gather(id, sender.cells().raw(), &mut full.stamps[start..]);
+    let mut tile = [0u16; TILE_CELLS];
+    for id in 0..layout.count() {
+        layout.gather(id, sender.cells().raw(), &mut tile);
+        full.push_tile(id as u32, ALL_CELLS, &tile);
     }
     assert_eq!(full.tile_ids.len(), layout.count());
     println!(

@@ -77,10 +77,11 @@ impl Agent {
         }
     }
 
-    /// Writes the delta a peer needs: tiles changed since the last publish, live sightings.
+    /// Writes what this UAV's sensing changed since its last publish (tiles and sighting
+    /// rows): the relay learns what it merged from the deliveries it acknowledged.
     pub fn publish(&mut self, out: &mut MapDelta) {
         let t = self.sensing.step;
-        self.knowledge.delta_since(self.id, self.published, t, out);
+        self.knowledge.sensed_since(self.id, self.published, t, out);
         self.published = out.version;
     }
 

@@ -19,6 +19,14 @@ pub const TILE: i32 = 4;
 /// Cells per tile (edge tiles are padded with `0`).
 pub const TILE_CELLS: usize = (TILE * TILE) as usize;
 
+/// Which cells of a tile a delta carries: bit `i` for cell `i` (row-major within the tile).
+pub type CellMask = u16;
+
+/// Every cell of a tile.
+pub const ALL_CELLS: CellMask = CellMask::MAX >> (16 - TILE_CELLS);
+
+const _: () = assert!(TILE_CELLS <= 16, "a tile's cells fit a CellMask");
+
 /// Version of a change made by sensing at step `t`.
 pub const fn sense_version(t: u32) -> u32 {
     2 * t + 1
@@ -91,6 +99,18 @@ impl StampGrid {
             self.step_sum += run.len() as u64 * u64::from(v - 1) - old;
             touched(x, lo, hi);
         }
+    }
+
+    /// Raises the cell at raw index `i` to at least `s`; whether it changed.
+    #[inline]
+    fn raise_cell(&mut self, i: usize, s: u16) -> bool {
+        let d = &mut self.seen[i];
+        if s <= *d {
+            return false;
+        }
+        self.step_sum += u64::from(s - 1) - u64::from(d.saturating_sub(1));
+        *d = s;
+        true
     }
 
     /// Raises the cells from `start` on to at least `src` (raw `step + 1` values, element-wise);
@@ -304,12 +324,27 @@ impl SightingTable {
     /// `since` (0: every live row), newest step first. The internal-iteration form of
     /// [`Self::live`] for hot paths: no per-row division, no nested iterator adapters.
     #[inline]
-    pub fn for_each_changed(&self, since: u32, t: u32, mut f: impl FnMut(Sighting)) {
+    pub fn for_each_changed(&self, since: u32, t: u32, f: impl FnMut(Sighting)) {
+        self.for_each_changed_where(since, t, |_| true, f);
+    }
+
+    /// [`Self::for_each_changed`] for the rows whose version `keep` accepts.
+    #[inline]
+    pub fn for_each_changed_where(
+        &self,
+        since: u32,
+        t: u32,
+        keep: impl Fn(u32) -> bool,
+        mut f: impl FnMut(Sighting),
+    ) {
         let rows = self.window.min(t + 1);
         let mut r = (t % self.window) as usize;
         for age in 0..rows {
             let step = t - age;
-            if self.row_step[r] == step + 1 && self.row_version[r] > since {
+            if self.row_step[r] == step + 1
+                && self.row_version[r] > since
+                && keep(self.row_version[r])
+            {
                 let words = &self.occupied[r * self.words..(r + 1) * self.words];
                 for (w, &bits) in words.iter().enumerate() {
                     let mut bits = bits;
@@ -378,14 +413,16 @@ pub struct Knowledge {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum DeltaError {
     /// The flat tile arrays disagree in length.
-    #[error("delta has {ids} tile ids, {versions} versions and {stamps} stamps (need {ids} x {TILE_CELLS})")]
+    #[error("delta has {ids} tile ids, {masks} cell masks and {stamps} stamps (need one mask per tile, within {ALL_CELLS:#x}, and one stamp per cell a mask selects, {cells} in all)")]
     Shape {
         /// Tile ids.
         ids: usize,
-        /// Tile versions.
-        versions: usize,
+        /// Cell masks.
+        masks: usize,
         /// Stamps.
         stamps: usize,
+        /// Cells the masks select.
+        cells: usize,
     },
     /// A tile id beyond the grid's tiling.
     #[error("tile id {id} out of range 0..{count}")]
@@ -424,8 +461,8 @@ pub enum DeltaError {
     Sighting(Sighting),
 }
 
-/// The part of a UAV's knowledge sent to a peer: tiles of MC with their versions, plus all
-/// live sightings. Buffers are reused between steps.
+/// The part of a UAV's knowledge sent to a peer: cells of MC tiles with the tiles' versions,
+/// plus live sightings. Buffers are reused between steps.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct MapDelta {
     /// The UAV whose knowledge this is.
@@ -436,9 +473,10 @@ pub struct MapDelta {
     pub version: u32,
     /// Ids of the tiles included.
     pub tile_ids: Vec<u32>,
-    /// The sender's version of each included tile.
-    pub tile_versions: Vec<u32>,
-    /// `TILE_CELLS` raw stamps (`step + 1`) per included tile, row-major within the tile.
+    /// Which cells of each included tile follow in `stamps`.
+    pub tile_masks: Vec<CellMask>,
+    /// The raw stamps (`step + 1`) of the selected cells, tile after tile, in cell order
+    /// (row-major within the tile).
     pub stamps: Vec<u16>,
     /// Live MU sightings (other UAVs).
     pub uav_sightings: Vec<Sighting>,
@@ -450,21 +488,50 @@ impl MapDelta {
     /// Empties the delta, keeping its buffers.
     pub fn clear(&mut self) {
         self.tile_ids.clear();
-        self.tile_versions.clear();
+        self.tile_masks.clear();
         self.stamps.clear();
         self.uav_sightings.clear();
         self.target_sightings.clear();
     }
 
-    /// The stamps of the `i`-th included tile.
-    pub fn tile(&self, i: usize) -> &[u16] {
-        &self.stamps[i * TILE_CELLS..(i + 1) * TILE_CELLS]
+    /// Appends tile `id` with the cells of `tile` (its `TILE_CELLS` stamps) that `mask`
+    /// selects.
+    pub fn push_tile(&mut self, id: u32, mask: CellMask, tile: &[u16]) {
+        self.tile_ids.push(id);
+        self.tile_masks.push(mask);
+        for_each_cell(mask, |c| self.stamps.push(tile[c]));
     }
 
-    /// Approximate payload size in bytes (tiles, versions, sightings).
+    /// Every included tile: its id, mask and the stamps of its selected cells, for a delta
+    /// whose shape [`check_delta`] accepts.
+    pub fn tiles(&self) -> impl Iterator<Item = (usize, CellMask, &[u16])> + '_ {
+        let mut at = 0;
+        self.tile_ids
+            .iter()
+            .zip(&self.tile_masks)
+            .map(move |(&id, &mask)| {
+                let n = mask.count_ones() as usize;
+                let stamps = &self.stamps[at..at + n];
+                at += n;
+                (id as usize, mask, stamps)
+            })
+    }
+
+    /// Approximate payload size in bytes (tile ids, masks, stamps, sightings).
     pub fn payload_bytes(&self) -> usize {
-        self.tile_ids.len() * (8 + 2 * TILE_CELLS)
+        self.tile_ids.len() * 6
+            + self.stamps.len() * 2
             + (self.uav_sightings.len() + self.target_sightings.len()) * 10
+    }
+}
+
+/// Calls `f` with the index of every cell `mask` selects, in order.
+#[inline]
+pub fn for_each_cell(mask: CellMask, mut f: impl FnMut(usize)) {
+    let mut bits = mask;
+    while bits != 0 {
+        f(bits.trailing_zeros() as usize);
+        bits &= bits - 1;
     }
 }
 
@@ -482,11 +549,18 @@ pub fn check_delta(
         return Err(DeltaError::Future { step: d.step, now });
     }
     let n = d.tile_ids.len();
-    if d.tile_versions.len() != n || d.stamps.len() != n * TILE_CELLS {
+    let cells: usize = d.tile_masks.iter().map(|m| m.count_ones() as usize).sum();
+    if d.tile_masks.len() != n
+        || d.stamps.len() != cells
+        || d.tile_masks
+            .iter()
+            .any(|&m| u32::from(m) >> TILE_CELLS != 0)
+    {
         return Err(DeltaError::Shape {
             ids: n,
-            versions: d.tile_versions.len(),
+            masks: d.tile_masks.len(),
             stamps: d.stamps.len(),
+            cells,
         });
     }
     let count = layout.count();
@@ -582,27 +656,60 @@ impl Knowledge {
             .record(Sighting { id, step: t, cell }, sense_version(t));
     }
 
-    /// Writes into `out` the tiles and the sighting rows with a version above `since` (the
-    /// sightings live at step `t`).
+    /// Writes into `out` the tiles (every cell) and the sighting rows with a version above
+    /// `since` (the sightings live at step `t`).
     pub fn delta_since(&self, from: u16, since: u32, t: u32, out: &mut MapDelta) {
+        self.delta_where(from, since, t, out, |_| true, 0);
+    }
+
+    /// What sensing changed since version `since` (the version of the last publish, after
+    /// that step's sensing): tiles and sighting rows last changed by sensing (a sense
+    /// version), and of those tiles the cells observed after that step. What a UAV publishes;
+    /// the relay learns what it merged from the deliveries it acknowledges.
+    pub fn sensed_since(&self, from: u16, since: u32, t: u32, out: &mut MapDelta) {
+        // The last publish followed the sensing of step p = (since - 1) / 2; a cell observed
+        // since carries a stamp of at least p + 2 (merges of that step brought at most p + 1).
+        let newer = if since == 0 { 1 } else { (since - 1) / 2 + 2 };
+        let newer = newer.min(u32::from(u16::MAX)) as u16;
+        self.delta_where(from, since, t, out, |v| v % 2 == 1, newer);
+    }
+
+    /// The tiles and rows with a version above `since` that `keep` accepts; of each tile the
+    /// cells with a stamp of at least `newer`.
+    fn delta_where(
+        &self,
+        from: u16,
+        since: u32,
+        t: u32,
+        out: &mut MapDelta,
+        keep: impl Fn(u32) -> bool + Copy,
+        newer: u16,
+    ) {
         out.clear();
         out.from = from;
         out.step = t;
         out.version = self.version();
+        let mut tile = [0u16; TILE_CELLS];
         for (id, &v) in self.tile_version.iter().enumerate() {
-            if v > since {
-                out.tile_ids.push(id as u32);
-                out.tile_versions.push(v);
-                let start = out.stamps.len();
-                out.stamps.resize(start + TILE_CELLS, 0);
-                self.layout
-                    .gather(id, self.cells.raw(), &mut out.stamps[start..]);
+            if v > since && keep(v) {
+                self.layout.gather(id, self.cells.raw(), &mut tile);
+                let mask = if newer == 0 {
+                    ALL_CELLS
+                } else {
+                    tile.iter()
+                        .enumerate()
+                        .filter(|&(_, &s)| s >= newer)
+                        .fold(0, |m, (c, _)| m | 1 << c)
+                };
+                if mask != 0 {
+                    out.push_tile(id as u32, mask, &tile);
+                }
             }
         }
         self.uavs
-            .for_each_changed(since, t, |s| out.uav_sightings.push(s));
+            .for_each_changed_where(since, t, keep, |s| out.uav_sightings.push(s));
         self.targets
-            .for_each_changed(since, t, |s| out.target_sightings.push(s));
+            .for_each_changed_where(since, t, keep, |s| out.target_sightings.push(s));
     }
 
     /// Checks that a delta fits these maps at step `now` (see [`check_delta`]).
@@ -622,15 +729,26 @@ impl Knowledge {
     pub fn merge_trusted(&mut self, d: &MapDelta, t: u32) {
         let w = self.cells.grid().width as usize;
         let v = merge_version(t);
-        for (i, &id) in d.tile_ids.iter().enumerate() {
-            let id = id as usize;
+        let side = TILE as usize;
+        for (id, mask, stamps) in d.tiles() {
             let (x0, y0, nx, ny) = self.layout.extent(id);
-            let tile = d.tile(i);
+            let (x0, y0, nx, ny) = (x0 as usize, y0 as usize, nx as usize, ny as usize);
             let mut changed = false;
-            for dx in 0..nx as usize {
-                let row = (x0 as usize + dx) * w + y0 as usize;
-                let src = &tile[dx * TILE as usize..dx * TILE as usize + ny as usize];
-                changed |= self.cells.raise_run(row, src);
+            if mask == ALL_CELLS {
+                for dx in 0..nx {
+                    let src = &stamps[dx * side..dx * side + ny];
+                    changed |= self.cells.raise_run((x0 + dx) * w + y0, src);
+                }
+            } else {
+                let mut next = stamps.iter();
+                for_each_cell(mask, |c| {
+                    let s = *next.next().expect("one stamp per selected cell");
+                    let (dx, dy) = (c / side, c % side);
+                    // Cells of a padded edge tile beyond the grid change nothing.
+                    if dx < nx && dy < ny {
+                        changed |= self.cells.raise_cell((x0 + dx) * w + y0 + dy, s);
+                    }
+                });
             }
             if changed {
                 self.tile_version[id] = v;

@@ -1,9 +1,10 @@
-//! The radio, played by the world: it mirrors every UAV's published maps and hands each
-//! receiver, from each in-range peer, the tiles and sightings of the peer that tell it
-//! something new.
+//! The radio, played by the world: it mirrors every UAV's maps, from what the UAV's sensing
+//! changed (its published deltas) and what it merged (the deliveries it acknowledged), and
+//! hands each receiver, from each in-range peer, the tiles and sightings of the peer that
+//! tell it something new.
 //!
 //! A receiver's maps only grow, and each mirror is a lower bound of its UAV's maps (everything
-//! the UAV published, it still holds). So a tile of the sender that the receiver has
+//! the UAV published or acknowledged, it holds). So a tile of the sender that the receiver has
 //! acknowledged, or whose every cell the receiver's own mirror already matches, would change
 //! nothing in a merge; sending the rest makes every merge equal the full-map merge
 //! (docs/model.md §3.5) at the bandwidth of what is new to the receiver, not of everything
@@ -14,7 +15,8 @@
 
 use crate::geometry::{Cell, Grid};
 use crate::maps::{
-    check_delta, DeltaError, MapDelta, Sighting, SightingTable, TileLayout, TILE_CELLS,
+    check_delta, for_each_cell, merge_version, CellMask, DeltaError, MapDelta, Sighting,
+    SightingTable, TileLayout, TILE_CELLS,
 };
 
 /// What one receiver will hold once it has merged the deliveries made to it so far this step,
@@ -93,7 +95,37 @@ pub struct Relay {
     /// acknowledged.
     pending: Vec<u32>,
     promised: Promised,
+    /// Per receiver: everything delivered to it this step, and whether it acknowledged it.
+    delivered: Vec<(MapDelta, bool)>,
     tiles_relayed: u64,
+}
+
+impl Mirror {
+    /// Raises the mirror to `d` (element-wise max); a tile or row that changes takes
+    /// `version`, which must be above every version the mirror holds.
+    fn raise(&mut self, d: &MapDelta, version: u32) {
+        for (id, mask, stamps) in d.tiles() {
+            let tile = &mut self.stamps[id * TILE_CELLS..(id + 1) * TILE_CELLS];
+            let mut changed = false;
+            let mut next = stamps.iter();
+            for_each_cell(mask, |c| {
+                let s = *next.next().expect("one stamp per selected cell");
+                changed |= s > tile[c];
+                tile[c] = tile[c].max(s);
+            });
+            if changed {
+                self.tile_version[id] = self.tile_version[id].max(version);
+            }
+        }
+        self.step = self.step.max(d.step);
+        self.version = self.version.max(version);
+        for &s in &d.uav_sightings {
+            self.uavs.record(s, version);
+        }
+        for &s in &d.target_sightings {
+            self.targets.record(s, version);
+        }
+    }
 }
 
 impl Relay {
@@ -124,12 +156,13 @@ impl Relay {
                 uavs: PromisedSightings::new(uavs, window),
                 targets: PromisedSightings::new(targets, window),
             },
+            delivered: vec![(MapDelta::default(), false); uavs],
             tiles_relayed: 0,
         }
     }
 
-    /// Takes in a UAV's published delta at step `now` (tiles newer than the mirror's replace
-    /// them, sightings are recorded). A delta that does not fit is refused whole.
+    /// Takes in a UAV's published delta at step `now` (the mirror is raised to it, changes
+    /// taking the sender's version). A delta that does not fit is refused whole.
     pub fn accept(&mut self, d: &MapDelta, now: u32) -> Result<(), DeltaError> {
         if d.from as usize >= self.uavs {
             return Err(DeltaError::Sender {
@@ -144,22 +177,7 @@ impl Relay {
 
     /// [`Self::accept`] for a delta known to fit (an in-process agent's own output).
     pub fn accept_trusted(&mut self, d: &MapDelta) {
-        let m = &mut self.mirrors[d.from as usize];
-        for (i, (&id, &v)) in d.tile_ids.iter().zip(&d.tile_versions).enumerate() {
-            let id = id as usize;
-            if v > m.tile_version[id] {
-                m.tile_version[id] = v;
-                m.stamps[id * TILE_CELLS..(id + 1) * TILE_CELLS].copy_from_slice(d.tile(i));
-            }
-        }
-        m.step = m.step.max(d.step);
-        m.version = m.version.max(d.version);
-        for &s in &d.uav_sightings {
-            m.uavs.record(s, d.version);
-        }
-        for &s in &d.target_sightings {
-            m.targets.record(s, d.version);
-        }
+        self.mirrors[d.from as usize].raise(d, d.version);
     }
 
     /// Starts this step's deliveries to `receiver`: call it once before them (the
@@ -199,19 +217,23 @@ impl Relay {
             } else {
                 &own.stamps[cells.clone()]
             };
-            if theirs.iter().zip(known).all(|(s, r)| s <= r) {
+            // The cells that tell the receiver something: only they are sent.
+            let mask = theirs
+                .iter()
+                .zip(known)
+                .enumerate()
+                .filter(|&(_, (s, r))| s > r)
+                .fold(0 as CellMask, |m, (c, _)| m | 1 << c);
+            if mask == 0 {
                 continue;
             }
             if !fresh {
                 promised.stamps[cells.clone()].copy_from_slice(&own.stamps[cells.clone()]);
                 promised.tile_gen[id] = generation;
             }
-            for (p, &s) in promised.stamps[cells.clone()].iter_mut().zip(theirs) {
-                *p = (*p).max(s);
-            }
-            out.tile_ids.push(id as u32);
-            out.tile_versions.push(v);
-            out.stamps.extend_from_slice(theirs);
+            let p = &mut promised.stamps[cells.clone()];
+            for_each_cell(mask, |c| p[c] = theirs[c]);
+            out.push_tile(id as u32, mask, theirs);
         }
         self.tiles_relayed += out.tile_ids.len() as u64;
         m.uavs.for_each_changed(done, m.step, |s| {
@@ -225,6 +247,13 @@ impl Relay {
             }
         });
         self.pending[k] = self.pending[k].max(m.version);
+        let (all, _) = &mut self.delivered[receiver];
+        all.tile_ids.extend_from_slice(&out.tile_ids);
+        all.tile_masks.extend_from_slice(&out.tile_masks);
+        all.stamps.extend_from_slice(&out.stamps);
+        all.uav_sightings.extend_from_slice(&out.uav_sightings);
+        all.target_sightings
+            .extend_from_slice(&out.target_sightings);
     }
 
     /// `receiver` has merged everything delivered to it so far.
@@ -232,6 +261,20 @@ impl Relay {
         let row = receiver * self.uavs..(receiver + 1) * self.uavs;
         for (a, &p) in self.acked[row.clone()].iter_mut().zip(&self.pending[row]) {
             *a = (*a).max(p);
+        }
+        self.delivered[receiver].1 = true;
+    }
+
+    /// Ends step `t`: every receiver's mirror learns what it acknowledged merging at this step
+    /// (after all of the step's deliveries were made, so that a delivery carries its sender's
+    /// maps as they stood before this step's merges). Deliveries not acknowledged are dropped.
+    pub fn end_step(&mut self, t: u32) {
+        for (r, (all, acked)) in self.delivered.iter_mut().enumerate() {
+            if *acked {
+                self.mirrors[r].raise(all, merge_version(t));
+            }
+            all.clear();
+            *acked = false;
         }
     }
 
@@ -241,6 +284,8 @@ impl Relay {
         let row = receiver * self.uavs..(receiver + 1) * self.uavs;
         self.acked[row.clone()].fill(0);
         self.pending[row].fill(0);
+        self.delivered[receiver].0.clear();
+        self.delivered[receiver].1 = false;
         let m = &mut self.mirrors[receiver];
         *m = Mirror {
             step: 0,

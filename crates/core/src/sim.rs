@@ -128,6 +128,7 @@ impl Mission {
             }
             self.relay.acknowledge(r);
         }
+        self.relay.end_step(self.world.step());
     }
 
     /// Runs one step (docs/model.md §2, steps 2-7 for the given actions); rewards are then in

@@ -169,7 +169,7 @@ fn hostile_deltas_are_refused_whole() {
     let mut d = MapDelta {
         step: 5,
         tile_ids: vec![0],
-        tile_versions: vec![1],
+        tile_masks: vec![argus_core::maps::ALL_CELLS],
         stamps: vec![3; 10],
         ..MapDelta::default()
     };

@@ -178,7 +178,7 @@ async fn run(args: &Args) -> Result<BTreeMap<&'static str, u64>> {
                     step,
                     version: u32::MAX,
                     tile_ids: vec![0],
-                    tile_versions: vec![u32::MAX],
+                    tile_masks: vec![argus_core::maps::ALL_CELLS],
                     stamps: vec![(step + 1) as u16; argus_core::maps::TILE_CELLS],
                     ..MapTilesMsg::default()
                 };

@@ -60,8 +60,8 @@ fn a_sequence_longer_than_the_largest_mission_allows_is_refused_while_decoding()
     };
     let mut bytes = cdr_encoding::to_vec::<_, LittleEndian>(&msg).unwrap();
     cdr_encoding::from_bytes::<MapTilesMsg, LittleEndian>(&bytes).expect("at the bound");
-    // One more stamp claimed (the length prefix of `stamps` follows the two empty tile
-    // sequences at byte offset 40), and the bytes for it.
+    // One more stamp claimed (the length prefix of `stamps` follows the empty tile id and
+    // mask sequences, at byte offset 40), and the bytes for it.
     let at = 40;
     let n = u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
     assert_eq!(n as usize, argus_msgs::bounded::MAX_STAMPS);

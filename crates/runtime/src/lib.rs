@@ -479,6 +479,10 @@ impl WorldRuntime {
             if self.world.in_range(r, s) {
                 self.relay.deliver(r, s, &mut self.delta);
                 let cells = self.world.uav_cells();
+                // A delta with nothing new for the receiver is recorded, not sent.
+                let empty = self.delta.tile_ids.is_empty()
+                    && self.delta.uav_sightings.is_empty()
+                    && self.delta.target_sightings.is_empty();
                 let msg = MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta);
                 self.deliveries.push(Delivery {
                     step,
@@ -486,9 +490,11 @@ impl WorldRuntime {
                     sender: s as u16,
                     distance: cells[r].dist(cells[s]),
                     tiles: self.delta.tile_ids.len(),
-                    bytes: msg.payload_bytes(),
+                    bytes: if empty { 0 } else { msg.payload_bytes() },
                 });
-                out.push(msg);
+                if !empty {
+                    out.push(msg);
+                }
             }
         }
         let mut inbox = InboxMsg {
@@ -615,6 +621,8 @@ impl WorldRuntime {
                 None => return false,
             },
         };
+        // The mirrors learn the merges acknowledged at this step.
+        self.relay.end_step(next - 1);
         let actions: Vec<Action> = self
             .actions
             .iter()

@@ -89,7 +89,7 @@ impl WorldLink for ChannelLink {
                 step,
                 version: u32::MAX,
                 tile_ids: vec![0],
-                tile_versions: vec![u32::MAX],
+                tile_masks: vec![argus_core::maps::ALL_CELLS],
                 stamps: vec![1; argus_core::maps::TILE_CELLS],
                 ..MapTilesMsg::default()
             })); // forged: no tag
