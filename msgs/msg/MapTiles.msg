@@ -11,8 +11,8 @@ uint32 step
 # sender takes it for what changes).
 uint32 version
 uint32[] tile_ids
-# Per tile: which of its 16 cells (4 x 4, row-major) follow in `stamps`: bit i for cell i.
-uint16[] tile_masks
+# Per tile: which of its 64 cells (8 x 8, row-major) follow in `stamps`: bit i for cell i.
+uint64[] tile_masks
 # The raw stamps (step + 1, 0 = never) of the selected cells, tile after tile, in cell order.
 uint16[] stamps
 Sighting[] uav_sightings

@@ -45,9 +45,9 @@ pub struct MapTilesMsg {
     /// Tile ids.
     #[serde(deserialize_with = "bounded::tiles")]
     pub tile_ids: Vec<u32>,
-    /// Per tile: which of its `TILE_CELLS` (16) cells follow in `stamps` (bit i: cell i).
+    /// Per tile: which of its `TILE_CELLS` (64) cells follow in `stamps` (bit i: cell i).
     #[serde(deserialize_with = "bounded::tiles")]
-    pub tile_masks: Vec<u16>,
+    pub tile_masks: Vec<u64>,
     /// The raw stamps of the selected cells, tile after tile.
     #[serde(deserialize_with = "bounded::stamps")]
     pub stamps: Vec<u16>,
@@ -374,7 +374,7 @@ impl MapTilesMsg {
         let mut c = CdrSize::new();
         c.prim(8).prim(2).prim(8).prim(4).prim(4);
         c.seq(self.tile_ids.len(), 4)
-            .seq(self.tile_masks.len(), 2)
+            .seq(self.tile_masks.len(), 8)
             .seq(self.stamps.len(), 2)
             .sightings(self.uav_sightings.len())
             .sightings(self.target_sightings.len());

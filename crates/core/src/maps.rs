@@ -15,17 +15,17 @@
 use crate::geometry::{Cell, Footprint, Grid};
 
 /// Side of a map tile, in cells.
-pub const TILE: i32 = 4;
+pub const TILE: i32 = 8;
 /// Cells per tile (edge tiles are padded with `0`).
 pub const TILE_CELLS: usize = (TILE * TILE) as usize;
 
 /// Which cells of a tile a delta carries: bit `i` for cell `i` (row-major within the tile).
-pub type CellMask = u16;
+pub type CellMask = u64;
 
 /// Every cell of a tile.
-pub const ALL_CELLS: CellMask = CellMask::MAX >> (16 - TILE_CELLS);
+pub const ALL_CELLS: CellMask = CellMask::MAX >> (64 - TILE_CELLS);
 
-const _: () = assert!(TILE_CELLS <= 16, "a tile's cells fit a CellMask");
+const _: () = assert!(TILE_CELLS <= 64, "a tile's cells fit a CellMask");
 
 /// Version of a change made by sensing at step `t`.
 pub const fn sense_version(t: u32) -> u32 {
@@ -519,7 +519,7 @@ impl MapDelta {
 
     /// Approximate payload size in bytes (tile ids, masks, stamps, sightings).
     pub fn payload_bytes(&self) -> usize {
-        self.tile_ids.len() * 6
+        self.tile_ids.len() * 12
             + self.stamps.len() * 2
             + (self.uav_sightings.len() + self.target_sightings.len()) * 10
     }
@@ -554,7 +554,7 @@ pub fn check_delta(
         || d.stamps.len() != cells
         || d.tile_masks
             .iter()
-            .any(|&m| u32::from(m) >> TILE_CELLS != 0)
+            .any(|&m| u128::from(m) >> TILE_CELLS != 0)
     {
         return Err(DeltaError::Shape {
             ids: n,
@@ -690,21 +690,39 @@ impl Knowledge {
         out.step = t;
         out.version = self.version();
         let mut tile = [0u16; TILE_CELLS];
+        let (raw, w, side) = (
+            self.cells.raw(),
+            self.cells.grid().width as usize,
+            TILE as usize,
+        );
         for (id, &v) in self.tile_version.iter().enumerate() {
-            if v > since && keep(v) {
-                self.layout.gather(id, self.cells.raw(), &mut tile);
-                let mask = if newer == 0 {
-                    ALL_CELLS
-                } else {
-                    tile.iter()
-                        .enumerate()
-                        .filter(|&(_, &s)| s >= newer)
-                        .fold(0, |m, (c, _)| m | 1 << c)
-                };
-                if mask != 0 {
-                    out.push_tile(id as u32, mask, &tile);
+            if v <= since || !keep(v) {
+                continue;
+            }
+            if newer == 0 {
+                self.layout.gather(id, raw, &mut tile);
+                out.push_tile(id as u32, ALL_CELLS, &tile);
+                continue;
+            }
+            // One pass over the tile's rows: the mask and the stamps of the cells it selects.
+            let (x0, y0, nx, ny) = self.layout.extent(id);
+            let (x0, y0) = (x0 as usize, y0 as usize);
+            let mut mask: CellMask = 0;
+            let start = out.stamps.len();
+            for dx in 0..nx as usize {
+                let row = &raw[(x0 + dx) * w + y0..(x0 + dx) * w + y0 + ny as usize];
+                for (dy, &s) in row.iter().enumerate() {
+                    if s >= newer {
+                        mask |= 1 << (dx * side + dy);
+                        out.stamps.push(s);
+                    }
                 }
             }
+            if mask != 0 {
+                out.tile_ids.push(id as u32);
+                out.tile_masks.push(mask);
+            }
+            debug_assert_eq!(out.stamps.len() - start, mask.count_ones() as usize);
         }
         self.uavs
             .for_each_changed_where(since, t, keep, |s| out.uav_sightings.push(s));

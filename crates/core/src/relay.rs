@@ -16,7 +16,7 @@
 use crate::geometry::{Cell, Grid};
 use crate::maps::{
     check_delta, for_each_cell, merge_version, CellMask, DeltaError, MapDelta, Sighting,
-    SightingTable, TileLayout, TILE_CELLS,
+    SightingTable, TileLayout, ALL_CELLS, TILE_CELLS,
 };
 
 /// What one receiver will hold once it has merged the deliveries made to it so far this step,
@@ -107,12 +107,19 @@ impl Mirror {
         for (id, mask, stamps) in d.tiles() {
             let tile = &mut self.stamps[id * TILE_CELLS..(id + 1) * TILE_CELLS];
             let mut changed = false;
-            let mut next = stamps.iter();
-            for_each_cell(mask, |c| {
-                let s = *next.next().expect("one stamp per selected cell");
-                changed |= s > tile[c];
-                tile[c] = tile[c].max(s);
-            });
+            if mask == ALL_CELLS {
+                for (m, &s) in tile.iter_mut().zip(stamps) {
+                    changed |= s > *m;
+                    *m = (*m).max(s);
+                }
+            } else {
+                let mut next = stamps.iter();
+                for_each_cell(mask, |c| {
+                    let s = *next.next().expect("one stamp per selected cell");
+                    changed |= s > tile[c];
+                    tile[c] = tile[c].max(s);
+                });
+            }
             if changed {
                 self.tile_version[id] = self.tile_version[id].max(version);
             }
@@ -218,12 +225,10 @@ impl Relay {
                 &own.stamps[cells.clone()]
             };
             // The cells that tell the receiver something: only they are sent.
-            let mask = theirs
-                .iter()
-                .zip(known)
-                .enumerate()
-                .filter(|&(_, (s, r))| s > r)
-                .fold(0 as CellMask, |m, (c, _)| m | 1 << c);
+            let mut mask: CellMask = 0;
+            for (c, (s, r)) in theirs.iter().zip(known).enumerate() {
+                mask |= CellMask::from(s > r) << c;
+            }
             if mask == 0 {
                 continue;
             }
