@@ -19,8 +19,8 @@ pub struct ScenarioArgs {
     /// `--set fov=square`. The value is read as TOML, else as a string. Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// Mission seed; overrides the scenario and `--set seed=`. Where several episodes are run
-    /// (eval, sweep), episode i uses seed + i.
+    /// The mission's seed, from which every random draw of the mission flows; overrides the
+    /// scenario and `--set seed=`. (`argus eval` and `sweep` run episode i with seed + i.)
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
 }
