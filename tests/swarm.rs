@@ -101,6 +101,23 @@ fn distributed_missions_equal_the_in_process_runs() {
 }
 
 #[test]
+fn a_distributed_mission_over_a_lossy_radio_equals_the_in_process_run() {
+    let r = launch("lossy", "pamts", &["--set", "link_loss=0.5"]);
+    let cfg = MissionConfig {
+        link_loss: 0.5,
+        ..expected_config()
+    };
+    assert_eq!(r.config, cfg);
+    let reference = in_process(&cfg, "pamts");
+    assert!(r.tracks == reference.tracks, "tracks differ");
+    assert_eq!(r.metrics, reference.metrics);
+    assert!(
+        r.deliveries.len() < pamts_report().deliveries.len(),
+        "links were lost"
+    );
+}
+
+#[test]
 fn no_uav_receives_tiles_from_beyond_comm_range() {
     let report = pamts_report();
     let d_c = report.config.comm_range;

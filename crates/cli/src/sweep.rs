@@ -14,9 +14,10 @@ use std::path::{Path, PathBuf};
 /// Options of `argus sweep`.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// Paper figure: 7 (uavs), 8 (steps), 9 (grid side), 10 (comm_range).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(7..=10))]
-    pub figure: u32,
+    /// The sweep: paper figure 7 (uavs), 8 (steps), 9 (grid side), 10 (comm_range), or
+    /// `loss` (the lossy radio's link_loss, 0-80%).
+    #[arg(long, value_parser = ["7", "8", "9", "10", "loss"])]
+    pub figure: String,
     /// Comma-separated policies, baseline names or onnx:PATH
     /// [default: a-cmommt,p-cmommt,pamts,random,onnx:models/policy.onnx, the shipped policy].
     #[arg(long, value_delimiter = ',', value_name = "A,B,...")]
@@ -28,7 +29,7 @@ pub struct SweepArgs {
     /// Episodes per (policy, value) point.
     #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
     pub episodes: u32,
-    /// Output directory [default: out/fig{N}].
+    /// Output directory [default: out/fig{N}, or out/loss].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Base scenario; the swept parameter is overwritten at each point.
@@ -39,7 +40,7 @@ pub struct SweepArgs {
 /// One CSV row: a (policy, value) point.
 #[derive(Serialize, Debug, Clone)]
 struct Row {
-    figure: u32,
+    figure: &'static str,
     parameter: &'static str,
     value: u32,
     policy: String,
@@ -54,7 +55,7 @@ struct Row {
 
 /// Runs the sweep and writes `fig{N}.csv` and `fig{N}_{eta,sigma,beta}.png` under the out dir.
 pub fn run(args: &SweepArgs) -> Result<()> {
-    let fig = figure(args.figure).ok_or_else(|| anyhow!("no sweep for figure {}", args.figure))?;
+    let fig = figure(&args.figure).ok_or_else(|| anyhow!("no sweep {}", args.figure))?;
     let swept = |key: &str| {
         key == fig.parameter
             || (fig.parameter == "grid_side" && matches!(key, "grid_length" | "grid_width"))
@@ -66,8 +67,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .find(|s| swept(s.split('=').next().unwrap_or("").trim()))
     {
         bail!(
-            "`--set {s}` conflicts with figure {}, which sweeps `{}`",
-            fig.number,
+            "`--set {s}` conflicts with {}, which sweeps `{}`",
+            fig.title,
             fig.parameter
         );
     }
@@ -91,7 +92,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     for &v in fig.values {
         let config = fig.configure(&base, v);
-        let at = || format!("figure {} at {} = {v}", fig.number, fig.parameter);
+        let at = || format!("{} at {} = {v}", fig.title, fig.parameter);
         config.validate().with_context(at)?;
         for p in &policies {
             p.check(&config).with_context(at)?;
@@ -100,7 +101,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/fig{}", fig.number)));
+        .unwrap_or_else(|| PathBuf::from(format!("out/{}", fig.stem)));
     std::fs::create_dir_all(&out)
         .with_context(|| format!("cannot create output directory {}", out.display()))?;
 
@@ -119,7 +120,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let config = fig.configure(&base, value);
             let s = MetricsSummary::of(&evaluate(&config, policy, episodes)?);
             rows.push(Row {
-                figure: fig.number,
+                figure: fig.key,
                 parameter: fig.parameter,
                 value,
                 policy: name.clone(),
@@ -136,11 +137,11 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     bar.finish_and_clear();
 
-    let csv_path = out.join(format!("fig{}.csv", fig.number));
+    let csv_path = out.join(format!("{}.csv", fig.stem));
     write_csv(&csv_path, &rows)?;
     println!("wrote {}", csv_path.display());
     let names: Vec<String> = names.iter().map(PolicyArg::name).collect();
-    let md_path = out.join(format!("fig{}.md", fig.number));
+    let md_path = out.join(format!("{}.md", fig.stem));
     std::fs::write(&md_path, markdown(fig, &names, &rows))
         .with_context(|| format!("cannot write {}", md_path.display()))?;
     println!("wrote {}", md_path.display());
@@ -236,8 +237,8 @@ fn write_plots(
                     .collect(),
             })
             .collect();
-        let path = out.join(format!("fig{}_{name}.png", fig.number));
-        let title = format!("Fig. {}: {name} vs {}", fig.number, fig.parameter);
+        let path = out.join(format!("{}_{name}.png", fig.stem));
+        let title = format!("{}: {name} vs {}", fig.title, fig.parameter);
         plot::line_chart(&path, &title, fig.label, y_label, &series)?;
         written.push(path);
     }

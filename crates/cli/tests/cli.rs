@@ -219,7 +219,7 @@ fn sweep_refuses_to_override_the_swept_parameter() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("grid_width") && err.contains("figure 9"),
+        err.contains("grid_width") && err.contains("Fig. 9"),
         "{err}"
     );
 }

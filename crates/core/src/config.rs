@@ -86,6 +86,10 @@ pub struct MissionConfig {
     pub sensing_range: f64,
     /// d_c: communication range in cells (strict `<`; 0 means never).
     pub comm_range: f64,
+    /// Lossy radio (an extension, docs/model.md §3.7): the probability that a map exchange
+    /// between two UAVs in range is lost at a step, at distance d_c; it falls with the square
+    /// of the distance to 0 at distance 0. 0 (the default): no loss.
+    pub link_loss: f64,
     /// t_U: decay period of the other-UAV map.
     pub uav_decay: u32,
     /// t_T: decay period of the target map.
@@ -116,6 +120,7 @@ impl Default for MissionConfig {
             steps: 200,
             sensing_range: 5.0,
             comm_range: 10.0,
+            link_loss: 0.0,
             uav_decay: 5,
             target_decay: 8,
             crop: 21,
@@ -240,6 +245,12 @@ impl MissionConfig {
             (0.0..=1.0).contains(&self.turn_probability),
             "turn_probability",
             self.turn_probability,
+            || "must be in [0, 1]".into(),
+        )?;
+        check(
+            (0.0..=1.0).contains(&self.link_loss),
+            "link_loss",
+            self.link_loss,
             || "must be in [0, 1]".into(),
         )?;
         let weights = [

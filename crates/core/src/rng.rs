@@ -19,6 +19,20 @@ pub fn uav_stream(seed: u64, id: u16) -> Rng {
     rng
 }
 
+/// The lossy radio's stream, apart from the world's (0) and every UAV's (1..=M).
+const LINK_STREAM: u64 = u64::MAX;
+
+/// The `index`-th uniform draw in [0, 1) of the lossy radio's stream for a mission seed: a
+/// counter-based draw (ChaCha at word position `2 * index`), so that it depends on nothing but
+/// the seed and the index.
+pub fn link_draw(seed: u64, index: u128) -> f64 {
+    use rand::Rng as _;
+    let mut rng = Rng::seed_from_u64(seed);
+    rng.set_stream(LINK_STREAM);
+    rng.set_word_pos(2 * index);
+    rng.random::<f64>()
+}
+
 /// Seed of episode `index` of an evaluation or training run started from `base`.
 pub fn episode_seed(base: u64, index: u64) -> u64 {
     base.wrapping_add(index)

@@ -120,7 +120,7 @@ impl Mission {
         for &r in &self.order {
             self.relay.start_receiver(r);
             for &s in &self.order {
-                if self.world.in_range(r, s) {
+                if self.world.link(r, s) {
                     self.relay.deliver(r, s, &mut self.delta);
                     // The relay checked the sender's delta when it accepted it.
                     self.agents[r].merge_trusted(&self.delta);

@@ -9,8 +9,12 @@ use crate::MissionConfig;
 /// One of the paper's sweeps: a parameter and the values it takes.
 #[derive(Clone, Copy, Debug)]
 pub struct Figure {
-    /// Figure number in the paper (7..=10).
-    pub number: u32,
+    /// How the command line names it: the paper's figure number (7..=10), or `loss`.
+    pub key: &'static str,
+    /// File stem of its outputs (`fig7`, ..., `loss`) and its title (`Fig. 7`, ...).
+    pub stem: &'static str,
+    /// Its title.
+    pub title: &'static str,
     /// Name of the swept parameter, as a scenario key (`grid_side` sets both grid sides).
     pub parameter: &'static str,
     /// Human-readable axis label.
@@ -34,24 +38,30 @@ impl Figure {
     }
 }
 
-/// Figs. 7-10 of the paper, in order.
-pub const FIGURES: [Figure; 4] = [
+/// Figs. 7-10 of the paper, in order, and the lossy radio's sweep (docs/model.md §3.7).
+pub const FIGURES: [Figure; 5] = [
     Figure {
-        number: 7,
+        key: "7",
+        stem: "fig7",
+        title: "Fig. 7",
         parameter: "uavs",
         label: "number of UAVs M",
         values: &[2, 5, 10, 15, 20],
         setter: |c, v| c.uavs = v,
     },
     Figure {
-        number: 8,
+        key: "8",
+        stem: "fig8",
+        title: "Fig. 8",
         parameter: "steps",
         label: "mission length T (steps)",
         values: &[100, 200, 300, 400, 500],
         setter: |c, v| c.steps = v,
     },
     Figure {
-        number: 9,
+        key: "9",
+        stem: "fig9",
+        title: "Fig. 9",
         parameter: "grid_side",
         label: "grid side C_L = C_W (cells)",
         values: &[25, 50, 75, 100, 125],
@@ -61,17 +71,28 @@ pub const FIGURES: [Figure; 4] = [
         },
     },
     Figure {
-        number: 10,
+        key: "10",
+        stem: "fig10",
+        title: "Fig. 10",
         parameter: "comm_range",
         label: "communication range d_c (cells)",
         values: &[0, 5, 10, 15, 20],
         setter: |c, v| c.comm_range = f64::from(v),
     },
+    Figure {
+        key: "loss",
+        stem: "loss",
+        title: "Lossy radio",
+        parameter: "link_loss",
+        label: "link loss at d_c (%)",
+        values: &[0, 10, 20, 40, 60, 80],
+        setter: |c, v| c.link_loss = f64::from(v) / 100.0,
+    },
 ];
 
-/// The sweep of paper figure `number`, if it is one of 7..=10.
-pub fn figure(number: u32) -> Option<&'static Figure> {
-    FIGURES.iter().find(|f| f.number == number)
+/// The sweep the command line names `key` (7, 8, 9, 10 or loss).
+pub fn figure(key: &str) -> Option<&'static Figure> {
+    FIGURES.iter().find(|f| f.key == key)
 }
 
 #[cfg(test)]
@@ -81,7 +102,7 @@ mod tests {
     #[test]
     fn figures_set_their_parameter_and_nothing_else() {
         let base = MissionConfig::default();
-        let c = figure(7).unwrap().configure(&base, 15);
+        let c = figure("7").unwrap().configure(&base, 15);
         assert_eq!(
             c,
             MissionConfig {
@@ -89,7 +110,7 @@ mod tests {
                 ..base.clone()
             }
         );
-        let c = figure(8).unwrap().configure(&base, 400);
+        let c = figure("8").unwrap().configure(&base, 400);
         assert_eq!(
             c,
             MissionConfig {
@@ -97,7 +118,7 @@ mod tests {
                 ..base.clone()
             }
         );
-        let c = figure(9).unwrap().configure(&base, 75);
+        let c = figure("9").unwrap().configure(&base, 75);
         assert_eq!(
             c,
             MissionConfig {
@@ -106,7 +127,7 @@ mod tests {
                 ..base.clone()
             }
         );
-        let c = figure(10).unwrap().configure(&base, 0);
+        let c = figure("10").unwrap().configure(&base, 0);
         assert_eq!(
             c,
             MissionConfig {
@@ -114,14 +135,23 @@ mod tests {
                 ..base.clone()
             }
         );
-        assert!(figure(6).is_none());
+        assert!(figure("6").is_none());
+        let c = figure("loss").unwrap().configure(&base, 40);
+        assert_eq!(
+            c,
+            MissionConfig {
+                link_loss: 0.4,
+                ..base.clone()
+            }
+        );
     }
 
     #[test]
     fn every_point_is_valid_and_the_defaults_are_swept() {
         let base = MissionConfig::default();
         for f in &FIGURES {
-            assert_eq!(f.values.len(), 5);
+            // The paper's five points; the lossy radio's six, 0-80%.
+            assert_eq!(f.values.len(), if f.key == "loss" { 6 } else { 5 });
             assert!(f.values.windows(2).all(|w| w[0] < w[1]));
             for &v in f.values {
                 f.configure(&base, v).validate().unwrap();
@@ -129,8 +159,8 @@ mod tests {
             // Each sweep passes through the default setting.
             assert!(
                 f.values.iter().any(|&v| f.configure(&base, v) == base),
-                "fig {}",
-                f.number
+                "{}",
+                f.title
             );
         }
     }

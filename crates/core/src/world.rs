@@ -105,6 +105,26 @@ impl World {
         i != j && (self.uav_cells[i].dist2(self.uav_cells[j]) as f64) < self.comm_range2
     }
 
+    /// Whether `j`'s maps reach `i` at this step: in range, and not lost by the lossy radio
+    /// (docs/model.md §3.7). The draw depends only on the seed, the step and the pair, so any
+    /// process, in any order, decides the same.
+    pub fn link(&self, i: usize, j: usize) -> bool {
+        if !self.in_range(i, j) {
+            return false;
+        }
+        if self.config.link_loss == 0.0 {
+            return true;
+        }
+        let d2 = self.uav_cells[i].dist2(self.uav_cells[j]) as f64;
+        let loss = self.config.link_loss * d2 / self.comm_range2;
+        let m = self.uav_cells.len() as u128;
+        let draw = crate::rng::link_draw(
+            self.config.seed,
+            (u128::from(self.step) * m + i as u128) * m + j as u128,
+        );
+        draw >= loss
+    }
+
     /// Advances one step (docs/model.md §2, steps 2-4): UAVs move, targets move, sensing.
     /// `actions[i]` is UAV `i`'s action; a move off the grid leaves it in place, flagged.
     pub fn advance(&mut self, actions: &[Action]) {

@@ -154,9 +154,22 @@ fn stepping_uavs_in_another_order_changes_nothing() {
 
 #[test]
 fn relayed_deltas_equal_the_full_map_merge() {
+    relayed_deltas_equal_the_full_map_merge_at(0.0);
+}
+
+#[test]
+fn over_a_lossy_radio_relayed_deltas_equal_the_full_map_merge_over_the_links_that_held() {
+    relayed_deltas_equal_the_full_map_merge_at(0.6);
+}
+
+fn relayed_deltas_equal_the_full_map_merge_at(link_loss: f64) {
     // Reference: every step each UAV takes the element-wise max with the full pre-merge maps
-    // of its neighbours (docs/model.md §2 step 5), with no relay and no versions.
-    let cfg = small(11);
+    // of its neighbours whose link held (docs/model.md §2 step 5, §3.7), with no relay and no
+    // versions.
+    let cfg = MissionConfig {
+        link_loss,
+        ..small(11)
+    };
     let mut mission = Mission::new(cfg.clone()).unwrap();
     let cfg = Arc::new(cfg);
     let fp = Arc::new(Footprint::of(&cfg));
@@ -174,7 +187,7 @@ fn relayed_deltas_equal_the_full_map_merge() {
         let snapshot = agents.clone();
         for (r, a) in agents.iter_mut().enumerate() {
             for (s, peer) in snapshot.iter().enumerate() {
-                if world.in_range(r, s) {
+                if world.link(r, s) {
                     peer.knowledge()
                         .delta_since(s as u16, 0, world.step(), &mut delta);
                     a.merge(&delta).unwrap();
@@ -184,7 +197,7 @@ fn relayed_deltas_equal_the_full_map_merge() {
     };
     full_merge(&world, &mut agents);
     let mut rng = Rng::seed_from_u64(1);
-    let mut links = 0;
+    let (mut links, mut lost) = (0, 0);
     while !mission.is_done() {
         let actions: Vec<Action> = (0..4)
             .map(|_| *Action::all().collect::<Vec<_>>().choose(&mut rng).unwrap())
@@ -192,9 +205,10 @@ fn relayed_deltas_equal_the_full_map_merge() {
         mission.step(&actions);
         world.advance(&actions);
         full_merge(&world, &mut agents);
-        links += (0..4)
-            .flat_map(|r| (0..4).map(move |s| (r, s)))
-            .filter(|&(r, s)| world.in_range(r, s))
+        let pairs = || (0..4).flat_map(|r| (0..4).map(move |s| (r, s)));
+        links += pairs().filter(|&(r, s)| world.link(r, s)).count();
+        lost += pairs()
+            .filter(|&(r, s)| world.in_range(r, s) && !world.link(r, s))
             .count();
         for (a, b) in mission.agents().iter().zip(&agents) {
             assert_eq!(
@@ -210,6 +224,11 @@ fn relayed_deltas_equal_the_full_map_merge() {
     assert!(
         links > 20,
         "the scenario must exercise communication ({links} links)"
+    );
+    assert_eq!(
+        lost > 0,
+        link_loss > 0.0,
+        "{lost} links lost at {link_loss}"
     );
 }
 

@@ -476,7 +476,7 @@ impl WorldRuntime {
         let mut out = Vec::new();
         self.relay.start_receiver(r);
         for s in 0..self.config.uavs as usize {
-            if self.world.in_range(r, s) {
+            if self.world.link(r, s) {
                 self.relay.deliver(r, s, &mut self.delta);
                 let cells = self.world.uav_cells();
                 // A delta with nothing new for the receiver is recorded, not sent.

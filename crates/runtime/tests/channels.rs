@@ -266,6 +266,43 @@ fn threads_and_channels_reproduce_the_in_process_simulator() {
 }
 
 #[test]
+fn over_a_lossy_radio_the_protocol_reproduces_the_in_process_simulator() {
+    let cfg = MissionConfig {
+        link_loss: 0.5,
+        ..config()
+    };
+    let reference = in_process(&cfg, PolicySpec::Pamts);
+    let clean = in_process(&config(), PolicySpec::Pamts);
+    assert_ne!(
+        reference.tracks, clean.tracks,
+        "the loss changes the mission"
+    );
+    let pace = Pace::Lockstep {
+        deadline: Duration::from_secs(30),
+    };
+    let out = run_with(&cfg, PolicySpec::Pamts, None, false, pace, false);
+    assert_eq!(out.tracks, reference.tracks);
+    assert_eq!(out.metrics, reference.metrics);
+    // Deliveries went only over links that held: fewer than the pairs in range.
+    let in_range: usize = out
+        .tracks
+        .iter()
+        .map(|cells| {
+            let n = cells.len();
+            (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .filter(|&(i, j)| i != j && cells[i].dist(cells[j]) < cfg.comm_range)
+                .count()
+        })
+        .sum();
+    assert!(
+        out.deliveries.len() < in_range,
+        "{} of {in_range}",
+        out.deliveries.len()
+    );
+}
+
+#[test]
 fn tiles_only_travel_within_communication_range() {
     let cfg = config();
     let out = run(
