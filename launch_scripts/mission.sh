@@ -33,6 +33,12 @@
 #                     reorder=0.25,seed=7 (needs libargus_netfault.so in --bin-dir); the faults
 #                     start when every node has joined (RustDDS discovery under heavy loss is
 #                     slow: see the README), or at once with --netfault-during-join
+#   --stagger-ms MS   start the uav_node processes MS milliseconds apart (default 0: at once;
+#                     large swarms discover each other more smoothly staggered)
+#   --join-timeout-s S
+#                     how long target_sim_node and every uav_node wait for the mission, and
+#                     then for the world to start it (defaults 60 and 30; world_node's own
+#                     is its --join-timeout-s, after --)
 #   --fault ACTION:NODE@STEP[:SECONDS]
 #                     at the world's step STEP: kill NODE (SIGKILL), pause it for SECONDS
 #                     (SIGSTOP, then SIGCONT; default 1), or restart it (SIGKILL, then a new
@@ -64,6 +70,8 @@ world_opts=()
 netfaults=()
 netfault_join=0
 faults=()
+stagger_ms=0
+node_join=()
 while [[ $# -gt 0 ]]; do
   case "$1" in
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -82,11 +90,14 @@ while [[ $# -gt 0 ]]; do
     --netfault) netfaults+=("$2"); shift 2 ;;
     --netfault-during-join) netfault_join=1; shift ;;
     --fault) faults+=("$2"); shift 2 ;;
+    --stagger-ms) stagger_ms=$2; shift 2 ;;
+    --join-timeout-s) node_join=(--join-timeout-s "$2" --idle-timeout-s "$2"); shift 2 ;;
     --) shift; world_opts=("$@"); break ;;
     *) echo "mission.sh: unknown option $1 (see the header of $0)" >&2; exit 2 ;;
   esac
 done
 [[ "$uavs" =~ ^[0-9]+$ && "$uavs" -ge 1 ]] || { echo "mission.sh: --uavs = $uavs: must be an integer >= 1" >&2; exit 2; }
+[[ "$stagger_ms" =~ ^[0-9]+$ && "$stagger_ms" -le 60000 ]] || { echo "mission.sh: --stagger-ms = $stagger_ms: must be an integer in 0..=60000" >&2; exit 2; }
 if [[ $hosts != 0 ]]; then
   [[ "$hosts" =~ ^[0-9]+$ && $hosts -ge 2 && $hosts -le 64 ]] || { echo "mission.sh: --hosts = $hosts: must be an integer in 2..=64" >&2; exit 2; }
   [[ $host == 0 ]] || { echo "mission.sh: --hosts and --host-network exclude each other" >&2; exit 2; }
@@ -266,9 +277,10 @@ progress=()
 [[ ${#faults[@]} -gt 0 || ${#partitions[@]} -gt 0 ]] && progress=(--progress-every 1)
 start world_node "$bin_dir/world_node" $(creds world) --set "uavs=$uavs" --report "$out/report.json" "${progress[@]}" "${interfaces[@]}" "${world_opts[@]}"
 world_pid=${pids[0]}
-start target_sim_node "$bin_dir/target_sim_node" $(creds target_sim) "${interfaces[@]}"
+start target_sim_node "$bin_dir/target_sim_node" $(creds target_sim) "${node_join[@]}" "${interfaces[@]}"
 for ((i = 0; i < uavs; i++)); do
-  start "uav_$i" "$bin_dir/uav_node" $(creds "uav_$i") --id "$i" --policy "$policy" --exec "$exec_mode" "${interfaces[@]}"
+  [[ $i -gt 0 && $stagger_ms -gt 0 ]] && sleep "$(printf '%d.%03d' $((stagger_ms / 1000)) $((stagger_ms % 1000)))"
+  start "uav_$i" "$bin_dir/uav_node" $(creds "uav_$i") "${node_join[@]}" --id "$i" --policy "$policy" --exec "$exec_mode" "${interfaces[@]}"
 done
 where=$([[ $host == 0 ]] && echo "network namespace $netns" || echo "the host network")
 [[ $hosts != 0 ]] && where="$hosts simulated hosts $netns-h0..$((hosts - 1)) on one bridge"
