@@ -12,7 +12,7 @@ use std::time::Duration;
 
 mod common;
 
-use common::{bin, wait_for_line, Swarm, Team, UAVS};
+use common::{assert_nothing_missed, bin, wait_for_line, Swarm, Team, UAVS};
 
 fn in_process(seed: u64) -> argus_core::Episode {
     let config = MissionConfig {
@@ -125,13 +125,7 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
         "forgeries changed the metrics"
     );
     let c = &r.counters;
-    assert!(
-        c.missed_actions
-            .iter()
-            .chain(&c.missed_tiles)
-            .all(|&n| n == 0),
-        "{c:?}"
-    );
+    assert_nothing_missed(c);
     let n = |k: &str| sent[k].as_u64().unwrap_or(0);
     assert!(
         n("action") >= 100 && n("tiles") >= 100,
@@ -189,13 +183,7 @@ fn two_missions_in_one_namespace_each_run_their_own() {
         );
         assert_eq!(r.metrics, reference.metrics, "{prefix}: metrics");
         let c = &r.counters;
-        assert!(
-            c.missed_actions
-                .iter()
-                .chain(&c.missed_tiles)
-                .all(|&n| n == 0),
-            "{c:?}"
-        );
+        assert_nothing_missed(c);
         assert!(
             c.foreign > 0,
             "{prefix}: the other mission's traffic was seen and refused: {c:?}"

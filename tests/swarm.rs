@@ -19,7 +19,10 @@ use std::time::Duration;
 
 mod common;
 
-use common::{bin, mission_sh, read_report, repo, run_dir, wait_for_line, write_keys, Swarm, UAVS};
+use common::{
+    assert_nothing_missed, bin, mission_sh, read_report, repo, run_dir, wait_for_line, write_keys,
+    Swarm, UAVS,
+};
 
 const SEED: u64 = 11;
 
@@ -82,13 +85,7 @@ fn assert_equals_in_process(report: &MissionReport, policy: &str) {
         "{policy}: metrics differ"
     );
     let c = &report.counters;
-    assert!(
-        c.missed_actions
-            .iter()
-            .chain(&c.missed_tiles)
-            .all(|&n| n == 0),
-        "{c:?}"
-    );
+    assert_nothing_missed(c);
     assert_eq!(c.foreign + c.stale + c.malformed, 0, "{c:?}");
 }
 
@@ -176,14 +173,7 @@ fn a_killed_uav_node_does_not_stop_the_mission() {
             report.to_str().unwrap(),
         ],
     );
-    swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
-    for i in 0..UAVS {
-        swarm.spawn(
-            &format!("uav_{i}"),
-            &bin("uav_node"),
-            &["--id", &i.to_string(), "--policy", "pamts"],
-        );
-    }
+    swarm.spawn_followers("pamts");
     // Kill UAV 2 (SIGKILL: no goodbye) once the mission is under way.
     wait_for_line(
         &swarm.dir.join("world_node.log"),
@@ -234,26 +224,14 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
         &bin("world_node"),
         &["--set", &uavs_set, "--set", "steps=500", "--rate-hz", "50"],
     );
-    swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
-    for i in 0..UAVS {
-        swarm.spawn(
-            &format!("uav_{i}"),
-            &bin("uav_node"),
-            &["--id", &i.to_string(), "--policy", "random"],
-        );
-    }
+    swarm.spawn_followers("random");
     let probe = repo().join("tests/ros/rclpy_probe.py");
     swarm.spawn(
         "rclpy_probe",
         &python,
         &[probe.to_str().unwrap(), &uavs, "30"],
     );
-    let mut probe = swarm.children.pop().unwrap().1;
-    let status = probe.wait().unwrap();
-    let mut out = String::new();
-    std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
-    assert!(status.success(), "the probe saw everything: {out}");
-    let seen: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let seen = swarm.probe_output("rclpy_probe");
     let nodes = seen["nodes"].as_array().unwrap();
     assert!(nodes.iter().any(|n| n == "/uav_4/uav_node"), "{nodes:?}");
     let score = &seen["scores"][0];
@@ -317,14 +295,7 @@ fn the_interface_package_built_from_pypi_decodes_the_live_argus_msgs_topics() {
             report.to_str().unwrap(),
         ],
     );
-    swarm.spawn("target_sim_node", &bin("target_sim_node"), &[]);
-    for i in 0..UAVS {
-        swarm.spawn(
-            &format!("uav_{i}"),
-            &bin("uav_node"),
-            &["--id", &i.to_string(), "--policy", "random"],
-        );
-    }
+    swarm.spawn_followers("random");
     let setup = repo().join("target/argus_msgs_install/setup.sh");
     let probe = format!(
         ". {} && exec {} {} 30",
@@ -333,12 +304,7 @@ fn the_interface_package_built_from_pypi_decodes_the_live_argus_msgs_topics() {
         repo().join("tests/ros/argus_msgs_probe.py").display()
     );
     swarm.spawn("argus_msgs_probe", Path::new("/bin/sh"), &["-c", &probe]);
-    let mut probe = swarm.children.pop().unwrap().1;
-    let status = probe.wait().unwrap();
-    let mut out = String::new();
-    std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
-    assert!(status.success(), "the probe decoded the topics: {out}");
-    let seen: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let seen = swarm.probe_output("argus_msgs_probe");
     assert!(swarm.child("world_node").wait().unwrap().success());
     let r = read_report(&swarm.dir);
     for m in seen["metrics"].as_array().unwrap() {

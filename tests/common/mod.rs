@@ -194,6 +194,31 @@ impl Swarm {
         self.children.push((name.to_owned(), child));
     }
 
+    /// Starts target_sim_node and the UAVs (`uav_0`..) of the first mission, every UAV with
+    /// `policy`.
+    pub fn spawn_followers(&mut self, policy: &str) {
+        self.spawn("target_sim_node", &bin("target_sim_node"), &[]);
+        for i in 0..UAVS {
+            self.spawn(
+                &format!("uav_{i}"),
+                &bin("uav_node"),
+                &["--id", &i.to_string(), "--policy", policy],
+            );
+        }
+    }
+
+    /// Waits for the process `name` (started last as a probe) and returns what it printed
+    /// as JSON, after checking that it succeeded.
+    pub fn probe_output(&mut self, name: &str) -> serde_json::Value {
+        let at = self.children.iter().position(|(n, _)| n == name).unwrap();
+        let mut probe = self.children.remove(at).1;
+        let status = probe.wait().unwrap();
+        let mut out = String::new();
+        std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
+        assert!(status.success(), "{name}: {status}: {out}");
+        serde_json::from_str(&out).unwrap_or_else(|e| panic!("{name} printed no JSON ({e}): {out}"))
+    }
+
     pub fn child(&mut self, name: &str) -> &mut Child {
         &mut self.children.iter_mut().find(|(n, _)| n == name).unwrap().1
     }
@@ -227,4 +252,15 @@ pub fn wait_for_line(log: &Path, needle: &str, timeout: Duration) {
         std::thread::sleep(Duration::from_millis(10));
     }
     panic!("{} never logged {needle:?}", log.display());
+}
+
+/// No UAV missed a message.
+pub fn assert_nothing_missed(c: &argus_runtime::Counters) {
+    assert!(
+        c.missed_actions
+            .iter()
+            .chain(&c.missed_tiles)
+            .all(|&n| n == 0),
+        "{c:?}"
+    );
 }
