@@ -43,11 +43,7 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
             &mut node,
             args.join.join_timeout(),
             &watchdog,
-            &mission::Credentials {
-                mission: args.creds.mission.clone(),
-                role: argus_auth::Role::TargetSim,
-                key: key.clone(),
-            },
+            &args.creds.as_role(argus_auth::Role::TargetSim, &key),
         )
         .await?;
         tracing::info!(mission_id, targets = config.targets, "joined the mission");

@@ -82,11 +82,7 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
             &mut node,
             args.join.join_timeout(),
             &watchdog,
-            &mission::Credentials {
-                mission: args.creds.mission.clone(),
-                role: argus_auth::Role::Uav(id),
-                key: key.clone(),
-            },
+            &args.creds.as_role(argus_auth::Role::Uav(id), &key),
         )
         .await?;
         if u32::from(id) >= config.uavs {

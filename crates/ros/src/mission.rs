@@ -42,6 +42,15 @@ impl CredentialArgs {
         };
         Key::read(path).context("--key-file")
     }
+
+    /// What the node joins with, as `role` holding `key`.
+    pub fn as_role(&self, role: Role, key: &Key) -> Credentials {
+        Credentials {
+            mission: self.mission.clone(),
+            role,
+            key: key.clone(),
+        }
+    }
 }
 
 /// What a node joins with: the mission's name, its role and its key.
