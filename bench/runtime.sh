@@ -2,7 +2,8 @@
 # Runtime benchmark of the distributed mission (run by hand, not in CI): for each swarm size,
 # one lockstep mission of world_node + target_sim_node + N uav_node processes in a private
 # network namespace, from the release binaries. Prints steps/s, per-step latency (p50, p99,
-# max), and map bytes per UAV per step (published by each UAV; relayed to each UAV).
+# max), and map bytes per UAV per step (published by each UAV; relayed to each UAV), then the
+# mean time of each phase of a step (sensing and tiles, relay and inboxes, actions, advance).
 #
 #   bench/runtime.sh [SIZES (default "5 20 50")] [POLICY (default random)] [WORLD_NODE_OPTIONS...]
 #   e.g. bench/runtime.sh 5 pamts --viz-every 0
@@ -29,6 +30,10 @@ missed = sum(r["counters"]["missed_actions"])
 print(f'{n:<6} {sys.argv[3][:28]:<28} {steps / (sum(us) / 1e6):9.0f} {q(0.5):9.3f} {q(0.99):9.3f} '
       f'{us[-1] / 1000:9.3f} {r["published_bytes"] / (n * steps):12.0f} {relayed / (n * steps):12.0f}'
       + (f'   ({missed} missed actions)' if missed else ''))
+ph = r.get("phase_us", [])
+if ph:
+    mean = {k: sum(p[k] for p in ph) / len(ph) / 1000 for k in ("tiles", "relay", "actions", "advance")}
+    print("       mean ms per phase: " + ", ".join(f"{k} {v:.3f}" for k, v in mean.items()))
 PY
   rm -rf "$out"
 done

@@ -87,6 +87,12 @@ fn assert_equals_in_process(report: &MissionReport, policy: &str) {
     let c = &report.counters;
     assert_nothing_missed(c);
     assert_eq!(c.foreign + c.stale + c.malformed, 0, "{c:?}");
+    // Every step's time is accounted for by its phases.
+    assert_eq!(report.phase_us.len(), report.step_us.len());
+    for (p, &total) in report.phase_us.iter().zip(&report.step_us) {
+        let sum = u64::from(p.tiles) + u64::from(p.relay) + u64::from(p.actions);
+        assert!(sum <= total, "{p:?} within {total} us");
+    }
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! The world's lockstep loop over any transport: what `world_node` runs over DDS and the
 //! channel tests run over in-process channels.
 
-use crate::WorldRuntime;
+use crate::{PhaseTimes, WorldRuntime};
 use argus_msgs::{
     InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, TargetStatesMsg, UavActionMsg,
 };
@@ -198,6 +198,7 @@ pub async fn drive_observed<L: WorldLink>(
         for r in 0..world.config().uavs as u16 {
             send_copies(copies, world.relay_for(r), |m| link.send_inbox(m));
         }
+        let relay_end = Instant::now();
         // Repeats are the inboxes the world made this step (it keeps them).
         let resend_inboxes = |w: &WorldRuntime, link: &mut L| {
             for i in w.actions_missing() {
@@ -243,11 +244,21 @@ pub async fn drive_observed<L: WorldLink>(
             )
             .await;
         }
+        let actions_end = Instant::now();
         if !world.advance() {
             return Err(MissionError::Targets {
                 step: world.step() + 1,
             });
         }
+        let us = |a: Instant, b: Instant| {
+            b.duration_since(a).as_micros().min(u128::from(u32::MAX)) as u32
+        };
+        world.record_phases(PhaseTimes {
+            tiles: us(start, tiles_end),
+            relay: us(tiles_end, relay_end),
+            actions: us(relay_end, actions_end),
+            advance: us(actions_end, Instant::now()),
+        });
         stepped(world, start.elapsed().as_micros() as u64);
         link.send_metrics(world.metrics_msg());
         link.observe(world);

@@ -197,6 +197,24 @@ pub struct MissionReport {
     /// node that drove the mission.
     #[serde(default)]
     pub step_us: Vec<u64>,
+    /// Where each step's time went, microseconds: the sensing sent and the tiles collected;
+    /// the relay made and the inboxes sent; the actions (and target states) collected; the
+    /// world advanced ([`PhaseTimes`]).
+    #[serde(default)]
+    pub phase_us: Vec<PhaseTimes>,
+}
+
+/// One step's time by phase, microseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PhaseTimes {
+    /// Sensing sent, tiles collected (phases 1-2).
+    pub tiles: u32,
+    /// Relay computed, inboxes sent (phase 3).
+    pub relay: u32,
+    /// Actions and the next target states collected (phase 4).
+    pub actions: u32,
+    /// The world advanced: moves, targets, sensing, scores.
+    pub advance: u32,
 }
 
 /// The world node's state: truth, clock, relay, and what it has received this step.
@@ -226,6 +244,7 @@ pub struct WorldRuntime {
     published_bytes: u64,
     sensing: Sensing,
     delta: MapDelta,
+    phase_us: Vec<PhaseTimes>,
 }
 
 impl WorldRuntime {
@@ -267,6 +286,7 @@ impl WorldRuntime {
             config,
             sensing: Sensing::default(),
             delta: MapDelta::default(),
+            phase_us: Vec::new(),
         })
     }
 
@@ -668,6 +688,11 @@ impl WorldRuntime {
         msg
     }
 
+    /// Records where the step just run spent its time (the driver's measurement).
+    pub fn record_phases(&mut self, t: PhaseTimes) {
+        self.phase_us.push(t);
+    }
+
     /// Counts a message the transport refused (as malformed).
     pub fn count_rejected(&mut self) {
         self.counters.malformed += 1;
@@ -697,6 +722,7 @@ impl WorldRuntime {
             rejoins: self.rejoins.clone(),
             published_bytes: self.published_bytes,
             step_us: Vec::new(),
+            phase_us: self.phase_us.clone(),
         }
     }
 
