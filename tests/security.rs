@@ -49,22 +49,7 @@ fn start_mission(swarm: &mut Swarm, team: &Team, prefix: &str, seed: u64, with_w
             &world_args,
         );
     }
-    swarm.spawn_for(
-        team,
-        &format!("{prefix}target_sim_node"),
-        Some("target_sim"),
-        &bin("target_sim_node"),
-        &[],
-    );
-    for i in 0..UAVS {
-        swarm.spawn_for(
-            team,
-            &format!("{prefix}uav_{i}"),
-            Some(&format!("uav_{i}")),
-            &bin("uav_node"),
-            &["--id", &i.to_string(), "--policy", "pamts"],
-        );
-    }
+    swarm.spawn_followers_for(team, prefix, "pamts");
 }
 
 fn report_of(swarm: &mut Swarm, prefix: &str) -> MissionReport {

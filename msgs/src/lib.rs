@@ -530,9 +530,16 @@ impl MissionSpecMsg {
             viz_every,
             auth: Vec::new(),
         };
+        // One encoding, one tag of it per node.
+        let mut body = Vec::new();
+        auth::write_body(&m, &mut body);
         let tags: Vec<u8> = keys
             .all()
-            .flat_map(|k| k.tag(Self::KIND, |w| auth::write_body(&m, w)))
+            .flat_map(|k| {
+                k.tag(Self::KIND, |w| {
+                    w.write_all(&body).expect("a MAC takes any bytes")
+                })
+            })
             .collect();
         m.auth = tags;
         m

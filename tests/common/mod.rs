@@ -197,10 +197,24 @@ impl Swarm {
     /// Starts target_sim_node and the UAVs (`uav_0`..) of the first mission, every UAV with
     /// `policy`.
     pub fn spawn_followers(&mut self, policy: &str) {
-        self.spawn("target_sim_node", &bin("target_sim_node"), &[]);
+        let team = self.team.clone();
+        self.spawn_followers_for(&team, "", policy);
+    }
+
+    /// [`Swarm::spawn_followers`] for `team`'s mission, their logs named with `prefix`.
+    pub fn spawn_followers_for(&mut self, team: &Team, prefix: &str, policy: &str) {
+        self.spawn_for(
+            team,
+            &format!("{prefix}target_sim_node"),
+            Some("target_sim"),
+            &bin("target_sim_node"),
+            &[],
+        );
         for i in 0..UAVS {
-            self.spawn(
-                &format!("uav_{i}"),
+            self.spawn_for(
+                team,
+                &format!("{prefix}uav_{i}"),
+                Some(&format!("uav_{i}")),
                 &bin("uav_node"),
                 &["--id", &i.to_string(), "--policy", policy],
             );

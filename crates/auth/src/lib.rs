@@ -161,11 +161,7 @@ impl Key {
 
     /// The tag of a message of type `kind` whose authenticated bytes `write` produces.
     pub fn tag(&self, kind: &str, write: impl FnOnce(&mut dyn Write)) -> [u8; TAG_LEN] {
-        let mut mac = self.mac();
-        mac.update(kind.as_bytes());
-        mac.update(b"\0");
-        write(&mut mac);
-        let full = mac.finalize().into_bytes();
+        let full = self.message_mac(kind, write).finalize().into_bytes();
         let mut t = [0u8; TAG_LEN];
         t.copy_from_slice(&full[..TAG_LEN]);
         t
@@ -173,11 +169,20 @@ impl Key {
 
     /// Whether `tag` is the tag of that message, compared in constant time.
     pub fn verify(&self, kind: &str, write: impl FnOnce(&mut dyn Write), tag: &[u8]) -> bool {
+        tag.len() == TAG_LEN
+            && self
+                .message_mac(kind, write)
+                .verify_truncated_left(tag)
+                .is_ok()
+    }
+
+    /// The MAC over a message of type `kind` whose bytes `write` produces.
+    fn message_mac(&self, kind: &str, write: impl FnOnce(&mut dyn Write)) -> HmacSha256 {
         let mut mac = self.mac();
         mac.update(kind.as_bytes());
         mac.update(b"\0");
         write(&mut mac);
-        tag.len() == TAG_LEN && mac.verify_truncated_left(tag).is_ok()
+        mac
     }
 }
 

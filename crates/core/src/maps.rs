@@ -516,13 +516,6 @@ impl MapDelta {
                 (id as usize, mask, stamps)
             })
     }
-
-    /// Approximate payload size in bytes (tile ids, masks, stamps, sightings).
-    pub fn payload_bytes(&self) -> usize {
-        self.tile_ids.len() * 12
-            + self.stamps.len() * 2
-            + (self.uav_sightings.len() + self.target_sightings.len()) * 10
-    }
 }
 
 /// Calls `f` with the index of every cell `mask` selects, in order.

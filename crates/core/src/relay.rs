@@ -97,7 +97,6 @@ pub struct Relay {
     promised: Promised,
     /// Per receiver: everything delivered to it this step, and whether it acknowledged it.
     delivered: Vec<(MapDelta, bool)>,
-    tiles_relayed: u64,
 }
 
 impl Mirror {
@@ -164,7 +163,6 @@ impl Relay {
                 targets: PromisedSightings::new(targets, window),
             },
             delivered: vec![(MapDelta::default(), false); uavs],
-            tiles_relayed: 0,
         }
     }
 
@@ -240,7 +238,6 @@ impl Relay {
             for_each_cell(mask, |c| p[c] = theirs[c]);
             out.push_tile(id as u32, mask, theirs);
         }
-        self.tiles_relayed += out.tile_ids.len() as u64;
         m.uavs.for_each_changed(done, m.step, |s| {
             if !promised.uavs.known(generation, &own.uavs, s) {
                 out.uav_sightings.push(s);
@@ -300,10 +297,5 @@ impl Relay {
             uavs: SightingTable::new(self.uavs, m.uavs.window()),
             targets: SightingTable::new(self.targets, m.targets.window()),
         };
-    }
-
-    /// Tiles handed to receivers so far.
-    pub fn tiles_relayed(&self) -> u64 {
-        self.tiles_relayed
     }
 }
