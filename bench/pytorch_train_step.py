@@ -1,8 +1,14 @@
-"""PyTorch CPU reference for the training benchmark: the paper's policy network (docs/model.md §5),
-one PPO minibatch step (forward, clipped surrogate, backward, Adam), samples per second.
+"""PyTorch CPU reference for the training benchmark: the paper's networks (docs/model.md §5),
+one PPO minibatch step, samples per second.
 
-Run by `cargo bench -p argus_nn --bench training`, which prints both figures side by side.
-Usage: python bench/pytorch_train_step.py --batch 64 --threads 2 --seconds 3
+--nets 1 times the policy net alone (forward, clipped surrogate, backward, Adam); --nets 2 times
+a whole PPO update of one minibatch as argus_trainer makes it: the policy step, then the value
+net's step (squared return error). --adam picks torch.optim.Adam's implementation (`fused` is
+PyTorch's fastest on CPU), --jit runs the nets through torch.jit.trace.
+
+Run by `cargo bench -p argus_nn --bench training`, which tries every configuration, one process
+per run, and prints the best beside argus_nn.
+Usage: python bench/pytorch_train_step.py --batch 64 --threads 2 --seconds 2 --adam fused --nets 2
 """
 import argparse
 import json
@@ -12,31 +18,59 @@ import torch
 from torch import nn
 
 
+def network(out):
+    return nn.Sequential(
+        nn.Conv2d(4, 4, 2), nn.ReLU(), nn.Flatten(),
+        nn.Linear(1600, 200), nn.ReLU(), nn.Linear(200, 200), nn.ReLU(), nn.Linear(200, out),
+    )
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--adam", choices=["foreach", "fused", "plain"], default="foreach")
+    ap.add_argument("--jit", action="store_true")
+    ap.add_argument("--nets", type=int, choices=[1, 2], default=1)
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
-    net = nn.Sequential(
-        nn.Conv2d(4, 4, 2), nn.ReLU(), nn.Flatten(),
-        nn.Linear(1600, 200), nn.ReLU(), nn.Linear(200, 200), nn.ReLU(), nn.Linear(200, 9),
-    )
-    opt = torch.optim.Adam(net.parameters(), lr=5e-5)
     obs = torch.rand(a.batch, 4, 21, 21)
     actions = torch.randint(0, 9, (a.batch,))
     adv = torch.randn(a.batch)
     logp_old = torch.full((a.batch,), -2.197)
+    returns = torch.randn(a.batch)
+    kind = {"fused": {"fused": True}, "foreach": {"foreach": True}, "plain": {"foreach": False}}
 
-    def step():
-        logp = torch.log_softmax(net(obs), dim=1).gather(1, actions[:, None])[:, 0]
+    def prepared(out):
+        net = network(out)
+        opt = torch.optim.Adam(net.parameters(), lr=5e-5, **kind[a.adam])
+        if a.jit:
+            net = torch.jit.trace(net, obs)
+        return net, opt
+
+    policy, policy_opt = prepared(9)
+    value, value_opt = prepared(1)
+
+    def policy_step():
+        logp = torch.log_softmax(policy(obs), dim=1).gather(1, actions[:, None])[:, 0]
         ratio = torch.exp(logp - logp_old)
         loss = -torch.min(ratio * adv, ratio.clamp(0.9, 1.1) * adv).mean()
-        opt.zero_grad()
+        policy_opt.zero_grad()
         loss.backward()
-        opt.step()
+        policy_opt.step()
+
+    def value_step():
+        loss = ((value(obs)[:, 0] - returns) ** 2).mean()
+        value_opt.zero_grad()
+        loss.backward()
+        value_opt.step()
+
+    def step():
+        policy_step()
+        if a.nets == 2:
+            value_step()
 
     for _ in range(20):
         step()
@@ -45,8 +79,9 @@ def main():
         step()
         n += 1
     dt = (time.perf_counter() - start) / n
-    print(json.dumps({"batch": a.batch, "threads": a.threads, "ms_per_step": dt * 1e3,
-                      "samples_per_s": a.batch / dt, "torch": torch.__version__}))
+    print(json.dumps({"batch": a.batch, "threads": a.threads, "adam": a.adam, "jit": a.jit,
+                      "nets": a.nets, "ms_per_step": dt * 1e3, "samples_per_s": a.batch / dt,
+                      "torch": torch.__version__}))
 
 
 if __name__ == "__main__":

@@ -78,6 +78,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let episodes = trainer.episodes_done().to_string();
     let train_seed = trainer.ppo.seed.to_string();
     let mission_seed = trainer.mission.seed.to_string();
+    let vary = serde_json::to_string(&trainer.vary)?;
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
@@ -88,6 +89,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             ("argus.episodes", &episodes),
             ("argus.train_seed", &train_seed),
             ("argus.mission_seed", &mission_seed),
+            ("argus.vary", &vary),
             ("argus.commit", &commit),
         ],
     )?;
@@ -102,6 +104,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let meta = serde_json::json!({
         "model": out,
         "scenario": trainer.mission,
+        "vary": trainer.vary,
         "ppo": trainer.ppo,
         "episodes": trainer.episodes_done(),
         "training_wall_s": wall,

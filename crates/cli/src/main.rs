@@ -3,16 +3,19 @@
 //! ```text
 //! argus eval  --policy pamts|onnx:PATH [--exec sample|greedy] --episodes 50 [--scenario FILE] [--set key=value ...] [--seed S] [--json]
 //! argus sweep --figure 7|8|9|10 [--policies a,b] [--episodes 50] [--out DIR] [scenario options]
+//! argus compare [--results results] [--policy onnx:models/policy.onnx] [--against pamts,a-cmommt]
 //! argus train [--episodes 3000] [PPO flags] [--out runs/train] [--resume]
 //! argus export [--run runs/train] [--out models/policy.onnx]
 //! argus render [--policy P] [--uav K] [--out DIR] [scenario options]
 //! ```
 
+mod compare;
 mod eval;
 mod export;
 mod render;
 mod sweep;
 mod train;
+mod validation;
 
 use clap::{Parser, Subcommand};
 
@@ -30,6 +33,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Run one of the paper's sweeps (Figs. 7-10) and write a CSV and plots.
     Sweep(sweep::SweepArgs),
+    /// Compare a policy with the best baselines at every sweep point, from the sweeps' CSVs.
+    Compare(compare::CompareArgs),
     /// Train the policy with PPO (Algorithm 1) and write logs, curve and checkpoints.
     Train(Box<train::TrainArgs>),
     /// Export a training run's policy as ONNX, evaluate it through ONNX Runtime, write metadata.
@@ -43,6 +48,7 @@ fn main() {
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Render(args) => render::run(&args),

@@ -8,7 +8,7 @@ use argus_core::{evaluate, MetricsSummary};
 use argus_plots::{self as plot, Point, Series};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Options of `argus sweep`.
@@ -38,19 +38,30 @@ pub struct SweepArgs {
 }
 
 /// One CSV row: a (policy, value) point.
-#[derive(Serialize, Debug, Clone)]
-struct Row {
-    figure: &'static str,
-    parameter: &'static str,
-    value: u32,
-    policy: String,
-    episodes: usize,
-    eta: f64,
-    eta_se: f64,
-    sigma: f64,
-    sigma_se: f64,
-    beta: f64,
-    beta_se: f64,
+#[derive(Serialize, Deserialize, Debug, Clone)]
+pub struct Row {
+    /// Sweep key.
+    pub figure: String,
+    /// Swept parameter.
+    pub parameter: String,
+    /// Its value at this point.
+    pub value: u32,
+    /// Policy name, as `--policies` names it.
+    pub policy: String,
+    /// Episodes measured.
+    pub episodes: usize,
+    /// Mean eta and its standard error.
+    pub eta: f64,
+    /// See `eta`.
+    pub eta_se: f64,
+    /// Mean sigma and its standard error.
+    pub sigma: f64,
+    /// See `sigma`.
+    pub sigma_se: f64,
+    /// Mean beta and its standard error.
+    pub beta: f64,
+    /// See `beta`.
+    pub beta_se: f64,
 }
 
 /// Runs the sweep and writes `fig{N}.csv` and `fig{N}_{eta,sigma,beta}.png` under the out dir.
@@ -120,8 +131,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             let config = fig.configure(&base, value);
             let s = MetricsSummary::of(&evaluate(&config, policy, episodes)?);
             rows.push(Row {
-                figure: fig.key,
-                parameter: fig.parameter,
+                figure: fig.key.to_owned(),
+                parameter: fig.parameter.to_owned(),
                 value,
                 policy: name.clone(),
                 episodes,

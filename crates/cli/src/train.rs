@@ -1,10 +1,11 @@
 //! `argus train`: PPO on the paper's configuration, with logs, curve, checkpoints and resume.
 
+use crate::validation::{Validation, ValidationRow};
 use anyhow::{bail, Context, Result};
 use argus_args::ScenarioArgs;
 use argus_core::{evaluate, ActionSelection, MetricsSummary};
 use argus_plots::{self as plot, Point, Series};
-use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer, UpdateStats};
+use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer, UpdateStats, Varied};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -87,6 +88,20 @@ pub struct TrainArgs {
     /// Episodes of the final evaluation (seeds 0..).
     #[arg(long, default_value_t = 50)]
     pub eval_episodes: usize,
+    /// Draw each update's mission across a swept parameter's range, as KEY=LO..HI with the
+    /// sweep's key (7: uavs, 8: steps, 9: grid side, 10: comm_range), repeatable; `sweeps`
+    /// names all four at the ranges of the paper's sweeps (7=2..20, 8=100..500, 9=25..125,
+    /// 10=0..20). One family is drawn per update, the rest of the mission stays as given.
+    #[arg(long, value_name = "KEY=LO..HI|sweeps", value_parser = parse_vary)]
+    pub vary: Vec<Vec<Varied>>,
+    /// Validate every this many episodes (0: never): the policy, greedy, at every point of
+    /// Figs. 7-10 on seeds 600000.., against PAMTS and A-CMOMMT on the same seeds; writes
+    /// validation.csv, validation.png and best.safetensors (the best mean margin so far).
+    #[arg(long, default_value_t = 200)]
+    pub validate_every: u64,
+    /// Validation episodes per sweep point.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+    pub validation_episodes: u32,
     /// Mission of the training episodes; its seed is offset by 1,000,000.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -121,6 +136,23 @@ pub struct LogRow {
     pub gradients_per_s: f64,
     /// Wall time since the start (or resume) of this process.
     pub wall_s: f64,
+}
+
+fn parse_vary(text: &str) -> Result<Vec<Varied>, String> {
+    if text == "sweeps" {
+        return Ok(Varied::paper_ranges());
+    }
+    Varied::parse(text)
+        .map(|v| vec![v])
+        .map_err(|e| e.to_string())
+}
+
+/// The best validation so far (`best.json` beside `best.safetensors`).
+#[derive(Serialize, Deserialize, Debug, Clone)]
+struct Best {
+    episodes: u64,
+    /// Mean over the sweep points of eta minus the best of PAMTS and A-CMOMMT.
+    margin: f64,
 }
 
 fn ppo_config(a: &TrainArgs) -> PpoConfig {
@@ -169,16 +201,19 @@ fn summarise(window: &[UpdateStats], wall_s: f64) -> LogRow {
     }
 }
 
-fn read_log(path: &Path, upto: u64) -> Result<Vec<LogRow>> {
+fn read_rows<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<T>> {
     if !path.exists() {
         return Ok(Vec::new());
     }
     let mut r =
         csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    let rows: Vec<LogRow> = r.deserialize().collect::<Result<_, _>>()?;
-    Ok(rows
+    Ok(r.deserialize().collect::<Result<_, _>>()?)
+}
+
+fn read_log(path: &Path, upto: u64) -> Result<Vec<LogRow>> {
+    Ok(read_rows(path)?
         .into_iter()
-        .filter(|row| row.episodes <= upto)
+        .filter(|row: &LogRow| row.episodes <= upto)
         .collect())
 }
 
@@ -250,8 +285,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     } else {
         let mut mission = args.scenario.load()?;
         mission.seed = mission.seed.wrapping_add(TRAIN_SEED_OFFSET);
-        Trainer::new(mission, ppo_config(args))?
+        let vary = args.vary.iter().flatten().cloned().collect();
+        Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
+    if args.resume && !args.vary.is_empty() {
+        bail!("--vary comes from the checkpoint when resuming; leave it out");
+    }
     if !args.resume {
         let commit = std::process::Command::new("git")
             .args(["rev-parse", "HEAD"])
@@ -260,8 +299,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             .filter(|o| o.status.success())
             .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_owned())
             .unwrap_or_else(|| "unknown".into());
-        let info =
-            serde_json::json!({ "commit": commit, "mission": trainer.mission, "ppo": trainer.ppo });
+        let info = serde_json::json!({
+            "commit": commit,
+            "mission": trainer.mission,
+            "vary": trainer.vary,
+            "ppo": trainer.ppo,
+        });
         std::fs::write(
             args.out.join("run.json"),
             serde_json::to_string_pretty(&info)?,
@@ -272,6 +315,33 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     } else {
         Vec::new()
     };
+    let validation_path = args.out.join("validation.csv");
+    let best_json = args.out.join("best.json");
+    let (validation, mut validation_rows, mut best) = if args.validate_every > 0 {
+        let v = Validation::new(&trainer.mission, args.validation_episodes as usize)?;
+        let rows: Vec<ValidationRow> = read_rows(&validation_path)?
+            .into_iter()
+            .filter(|r: &ValidationRow| {
+                r.policy == "policy" && r.episodes <= trainer.episodes_done()
+            })
+            .collect();
+        let best: Option<Best> = if args.resume && best_json.exists() {
+            Some(serde_json::from_str(&std::fs::read_to_string(&best_json)?)?)
+        } else {
+            None
+        };
+        (
+            Some(v),
+            rows,
+            best.filter(|b| b.episodes <= trainer.episodes_done()),
+        )
+    } else {
+        (None, Vec::new(), None)
+    };
+    let mut next_validation = trainer
+        .episodes_done()
+        .checked_div(args.validate_every)
+        .map_or(u64::MAX, |k| (k + 1) * args.validate_every);
     let bar = ProgressBar::new(trainer.ppo.episodes);
     bar.set_style(
         ProgressStyle::with_template(
@@ -283,14 +353,51 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let started = Instant::now();
     let resumed_at = trainer.episodes_done();
     let mut window = Vec::new();
+    let mut recent_eta = std::collections::VecDeque::new();
+    let mut margin_msg = String::new();
     let mut next_log = (trainer.episodes_done() / args.log_every + 1) * args.log_every;
     let mut next_checkpoint =
         (trainer.episodes_done() / args.checkpoint_every + 1) * args.checkpoint_every;
     while !trainer.is_done() {
         let stats = trainer.update();
         bar.set_position(stats.episodes);
+        recent_eta.push_back(stats.eta);
+        if recent_eta.len() > 20 {
+            recent_eta.pop_front();
+        }
+        let running = recent_eta.iter().sum::<f64>() / recent_eta.len() as f64;
+        bar.set_message(format!(
+            "eta {running:.3} (last {} updates){margin_msg}",
+            recent_eta.len()
+        ));
         window.push(stats);
         let done = trainer.episodes_done();
+        if let Some(v) = validation
+            .as_ref()
+            .filter(|_| done >= next_validation || trainer.is_done())
+        {
+            let (rows, margin) = v.measure(&trainer.policy, done)?;
+            validation_rows.extend(rows);
+            let mut all = v.baseline_rows.clone();
+            all.extend(validation_rows.iter().cloned());
+            crate::sweep::write_csv(&validation_path, &all)?;
+            v.plot(&args.out.join("validation.png"), &validation_rows)?;
+            if best.as_ref().is_none_or(|b| margin > b.margin) {
+                trainer.save(&args.out.join("best.safetensors"))?;
+                let b = Best {
+                    episodes: done,
+                    margin,
+                };
+                std::fs::write(&best_json, serde_json::to_string_pretty(&b)?)?;
+                best = Some(b);
+            }
+            let b = best.as_ref().expect("set above");
+            margin_msg = format!(
+                ", validation margin {margin:+.3} (best {:+.3} at {})",
+                b.margin, b.episodes
+            );
+            next_validation += args.validate_every;
+        }
         if done >= next_log || trainer.is_done() {
             let row = summarise(&window, started.elapsed().as_secs_f64());
             window.clear();
@@ -350,6 +457,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         "episodes": trainer.episodes_done(),
         "wall_s_this_process": wall,
         "mission": trainer.mission,
+        "vary": trainer.vary,
+        "best_validation": best,
         "ppo": trainer.ppo,
         "evaluation": summary,
     });

@@ -396,7 +396,7 @@ fn train_and_export_refuse_to_overwrite_without_force() {
     let train = |extra: &[&str]| {
         let mut args = words(
             "train --episodes 2 --log-every 1 --checkpoint-every 1 --set steps=10 --set uavs=2 \
-             --eval-episodes 1",
+             --eval-episodes 1 --validate-every 0",
         );
         args.extend(["--out", dir]);
         args.extend(extra);
@@ -432,4 +432,163 @@ fn train_and_export_refuse_to_overwrite_without_force() {
     let o = export(&["--force"]);
     assert!(o.status.success(), "{}", stderr(&o));
     std::fs::remove_dir_all(&run).unwrap();
+}
+
+#[test]
+fn train_across_ranges_validates_every_sweep_point_and_keeps_the_best() {
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train_validation");
+    let _ = std::fs::remove_dir_all(&run);
+    let dir = run.to_str().unwrap();
+    let train = |extra: &str| {
+        let mut args = words(
+            "train --log-every 1 --checkpoint-every 1 --set steps=10 --set uavs=2 \
+             --eval-episodes 1 --validate-every 1 --validation-episodes 1",
+        );
+        args.extend(["--out", dir]);
+        args.extend(words(extra));
+        argus(&args)
+    };
+    let o = train("--episodes 2 --vary 7=2..3 --vary 10=0..5");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = || {
+        let text = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(str::to_owned).collect::<Vec<_>>())
+            .collect::<Vec<_>>()
+    };
+    let count = |rows: &[Vec<String>], policy: &str, episodes: &str| {
+        rows.iter()
+            .filter(|r| r[3] == policy && r[0] == episodes)
+            .count()
+    };
+    let r = rows();
+    // 20 sweep points (Figs. 7-10): PAMTS and A-CMOMMT once, the policy at every validation.
+    assert_eq!(count(&r, "pamts", "0"), 20);
+    assert_eq!(count(&r, "a-cmommt", "0"), 20);
+    assert_eq!(count(&r, "policy", "1"), 20);
+    assert_eq!(count(&r, "policy", "2"), 20);
+    assert!(run.join("validation.png").exists() && run.join("best.safetensors").exists());
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("best.json")).unwrap()).unwrap();
+    assert!(
+        [1, 2].contains(&best["episodes"].as_u64().unwrap()),
+        "{best}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["vary"][0]["figure"], "7");
+    assert_eq!(report["vary"][1]["hi"], 5);
+    // The ranges come from the checkpoint when resuming; a resumed run validates on.
+    let o = train("--episodes 3 --resume --vary 7=2..3");
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("--vary comes from the checkpoint"),
+        "{}",
+        stderr(&o)
+    );
+    let o = train("--episodes 3 --resume");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r = rows();
+    assert_eq!(count(&r, "policy", "2"), 20, "no row is repeated");
+    assert_eq!(count(&r, "policy", "3"), 20);
+    assert_eq!(count(&r, "pamts", "0"), 20);
+    std::fs::remove_dir_all(&run).unwrap();
+}
+
+#[test]
+fn train_names_a_bad_range() {
+    for (vary, needle) in [
+        ("7=0..5", "uavs = 0"),
+        ("9=30..10", "lo 30 must be <= hi 10"),
+        ("loss=0..80", "must be one of 7 (uavs)"),
+        ("7:2..5", "KEY=LO..HI"),
+    ] {
+        let o = argus(&[
+            "train",
+            "--episodes",
+            "1",
+            "--vary",
+            vary,
+            "--out",
+            "/nonexistent/x",
+        ]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains(needle), "{vary}: {}", stderr(&o));
+    }
+}
+
+#[test]
+fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("compare");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("fig7")).unwrap();
+    let mut csv = String::from(
+        "figure,parameter,value,policy,episodes,eta,eta_se,sigma,sigma_se,beta,beta_se\n",
+    );
+    for (i, v) in [2, 5, 10, 15, 20].iter().enumerate() {
+        // The policy leads on every metric at the first two points; at M = 10 its eta trails
+        // PAMTS by 0.03; beyond, its sigma is above A-CMOMMT's.
+        let (eta, sigma) = match i {
+            0 | 1 => (0.60, 0.10),
+            2 => (0.47, 0.10),
+            _ => (0.60, 0.25),
+        };
+        csv += &format!("7,uavs,{v},learned,50,{eta},0.01,{sigma},0.01,0.9,0.01\n");
+        csv += &format!("7,uavs,{v},pamts,50,0.50,0.01,0.30,0.01,0.5,0.01\n");
+        csv += &format!("7,uavs,{v},a-cmommt,50,0.45,0.01,0.20,0.01,0.6,0.01\n");
+    }
+    std::fs::write(dir.join("fig7/fig7.csv"), csv).unwrap();
+    let results = dir.to_str().unwrap();
+    let o = argus(&[
+        "compare",
+        "--results",
+        results,
+        "--figures",
+        "7",
+        "--policy",
+        "learned",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains(
+            "eta at least the best baseline's at 4 of 5 points; all three targets at 2 of 5"
+        ),
+        "{out}"
+    );
+    let md = std::fs::read_to_string(dir.join("compare.md")).unwrap();
+    let line = md.lines().find(|l| l.contains("uavs = 10")).unwrap();
+    assert!(
+        line.contains("-0.030") && line.ends_with("missed"),
+        "{line}"
+    );
+    let line = md.lines().find(|l| l.contains("uavs = 20")).unwrap();
+    assert!(
+        line.contains("| -0.050 |") && line.ends_with("missed"),
+        "{line}"
+    );
+    let o = argus(&["compare", "--results", results, "--figures", "8"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("run argus sweep first"),
+        "{}",
+        stderr(&o)
+    );
+    let o = argus(&[
+        "compare",
+        "--results",
+        results,
+        "--figures",
+        "7",
+        "--policy",
+        "other",
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("no row of other at uavs = 2"),
+        "{}",
+        stderr(&o)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -292,6 +292,11 @@ impl VecMission {
         })
     }
 
+    /// The mission every slot plays (the first episode's seed).
+    pub fn config(&self) -> &MissionConfig {
+        &self.config
+    }
+
     /// Number of episode slots.
     pub fn envs(&self) -> usize {
         self.missions.len()

@@ -1,6 +1,14 @@
-//! Training throughput of the paper's policy network: one PPO-style minibatch step (forward,
-//! a loss gradient at the logits, backward, Adam) in samples/s, at minibatch 64 and 1024,
-//! beside the PyTorch CPU reference (`bench/pytorch_train_step.py`) run in the same process.
+//! Training throughput of the paper's networks beside the PyTorch CPU reference
+//! (`bench/pytorch_train_step.py`), run from the same process: samples/s of
+//!
+//! - one policy-net step (forward, the surrogate's gradient at the logits, backward, Adam), and
+//! - one PPO update of a minibatch as `argus_trainer` makes it: the policy step and the value
+//!   net's step, here side by side on the two cores (`rayon::join`), there one after the other
+//!   with PyTorch's own threads,
+//!
+//! at minibatch 64 and 1024. Every figure is the median of `RUNS` timed runs; each PyTorch run is
+//! its own process, and every PyTorch configuration is tried (1 or 2 threads; Adam foreach,
+//! fused or plain; eager or `torch.jit.trace`), the best one reported.
 //!
 //! `cargo bench -p argus_nn --bench training` (PyTorch from `ARGUS_TORCH_PYTHON`, default
 //! `.venv-bench/bin/python`; `pip install torch` there first).
@@ -10,65 +18,111 @@ use rand::{Rng, SeedableRng};
 use std::process::Command;
 use std::time::Instant;
 
-/// Median of `runs` timings of `seconds` each, in ms per step.
-fn rust_ms_per_step(batch: usize, seconds: f64, runs: usize) -> f64 {
+const RUNS: usize = 3;
+const SECONDS: f64 = 2.0;
+
+/// One net, its optimiser, scratch buffers and a fixed minibatch.
+struct Learner {
+    net: Net,
+    grad: Net,
+    adam: Adam,
+    ws: Workspace,
+    out: Vec<f32>,
+    d: Vec<f32>,
+}
+
+impl Learner {
+    fn new(out: usize, seed: u64) -> Self {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        Self {
+            net: Net::init(out, &mut rng),
+            grad: Net::zeros(out),
+            adam: Adam::new(out, 5e-5),
+            ws: Workspace::default(),
+            out: Vec::new(),
+            d: Vec::new(),
+        }
+    }
+
+    /// Forward, `loss_grad` fills the gradient at the outputs, backward, Adam.
+    fn step(&mut self, obs: &[f32], batch: usize, loss_grad: impl Fn(&[f32], &mut [f32])) {
+        self.net.forward(obs, batch, &mut self.ws);
+        self.out.resize(batch * self.net.out, 0.0);
+        self.d.resize(batch * self.net.out, 0.0);
+        self.out.copy_from_slice(self.ws.output());
+        loss_grad(&self.out, &mut self.d);
+        self.grad.fill_zero();
+        self.net.backward(&self.d, &mut self.ws, &mut self.grad);
+        self.adam.step(&mut self.net, &self.grad);
+    }
+}
+
+/// Median of [`RUNS`] timings of [`SECONDS`] each, in ms per step, of the policy step alone
+/// (`ppo = false`) or of the policy and value steps on two cores.
+fn rust_ms_per_step(batch: usize, ppo: bool) -> f64 {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let mut net = Net::init(ACTIONS, &mut rng);
     let obs: Vec<f32> = (0..batch * IN_LEN)
         .map(|_| rng.random_range(0.0..1.0))
         .collect();
     let actions: Vec<usize> = (0..batch).map(|_| rng.random_range(0..ACTIONS)).collect();
     let adv: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let mut ws = Workspace::default();
-    let mut grad = Net::zeros(ACTIONS);
-    let mut adam = Adam::new(ACTIONS, 5e-5);
-    let mut probs = vec![0.0; batch * ACTIONS];
-    let mut d = vec![0.0; batch * ACTIONS];
-    let mut step = |net: &mut Net| {
-        net.forward(&obs, batch, &mut ws);
-        softmax(ws.output(), ACTIONS, &mut probs);
+    let returns: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut policy = Learner::new(ACTIONS, 1);
+    let mut value = Learner::new(1, 2);
+    let surrogate = |logits: &[f32], d: &mut [f32]| {
+        let mut p = vec![0.0; logits.len()];
+        softmax(logits, ACTIONS, &mut p);
         // Unclipped surrogate gradient at the logits: -A (onehot - p) / B.
         for j in 0..batch {
             for i in 0..ACTIONS {
                 let onehot = if i == actions[j] { 1.0 } else { 0.0 };
-                d[j * ACTIONS + i] = -adv[j] * (onehot - probs[j * ACTIONS + i]) / batch as f32;
+                d[j * ACTIONS + i] = -adv[j] * (onehot - p[j * ACTIONS + i]) / batch as f32;
             }
         }
-        grad.fill_zero();
-        net.backward(&d, &mut ws, &mut grad);
-        adam.step(net, &grad);
+    };
+    let squared_error = |v: &[f32], d: &mut [f32]| {
+        for ((d, v), r) in d.iter_mut().zip(v).zip(&returns) {
+            *d = 2.0 * (v - r) / batch as f32;
+        }
+    };
+    let mut step = || {
+        if ppo {
+            rayon::join(
+                || policy.step(&obs, batch, surrogate),
+                || value.step(&obs, batch, squared_error),
+            );
+        } else {
+            policy.step(&obs, batch, surrogate);
+        }
     };
     for _ in 0..20 {
-        step(&mut net);
+        step();
     }
-    let mut times: Vec<f64> = (0..runs)
+    let mut times: Vec<f64> = (0..RUNS)
         .map(|_| {
             let (mut n, start) = (0, Instant::now());
-            while start.elapsed().as_secs_f64() < seconds {
-                step(&mut net);
+            while start.elapsed().as_secs_f64() < SECONDS {
+                step();
                 n += 1;
             }
             start.elapsed().as_secs_f64() * 1e3 / f64::from(n)
         })
         .collect();
     times.sort_by(f64::total_cmp);
-    times[runs / 2]
+    times[RUNS / 2]
 }
 
-fn torch_ms_per_step(python: &str, batch: usize, threads: usize, seconds: f64) -> Option<f64> {
+/// One PyTorch process: ms per step, or `None` if PyTorch is missing or failed.
+fn torch_ms_per_step(python: &str, batch: usize, nets: usize, config: &[&str]) -> Option<f64> {
     let script = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../bench/pytorch_train_step.py"
     );
     let out = Command::new(python)
-        .args([
-            script,
-            "--batch",
-            &batch.to_string(),
-            "--threads",
-            &threads.to_string(),
-        ])
-        .args(["--seconds", &seconds.to_string()])
+        .arg(script)
+        .args(["--batch", &batch.to_string(), "--nets", &nets.to_string()])
+        .args(["--seconds", &SECONDS.to_string()])
+        .args(config)
         .output()
         .ok()?;
     if !out.status.success() {
@@ -84,6 +138,38 @@ fn torch_ms_per_step(python: &str, batch: usize, threads: usize, seconds: f64) -
     text[start..].split([',', '}']).next()?.trim().parse().ok()
 }
 
+/// Every PyTorch configuration's median over [`RUNS`] processes; the best and its name.
+fn best_torch(python: &str, batch: usize, nets: usize) -> Option<(f64, String)> {
+    let mut best: Option<(f64, String)> = None;
+    for threads in ["1", "2"] {
+        for adam in ["fused", "foreach", "plain"] {
+            for jit in [false, true] {
+                let mut config = vec!["--threads", threads, "--adam", adam];
+                if jit {
+                    config.push("--jit");
+                }
+                let mut times: Vec<f64> = (0..RUNS)
+                    .filter_map(|_| torch_ms_per_step(python, batch, nets, &config))
+                    .collect();
+                if times.len() < RUNS {
+                    return best;
+                }
+                times.sort_by(f64::total_cmp);
+                let median = times[RUNS / 2];
+                let name = format!(
+                    "{threads} thread(s), Adam {adam}{}",
+                    if jit { ", jit.trace" } else { "" }
+                );
+                eprintln!("  PyTorch batch {batch}, {nets} net(s), {name}: {median:.2} ms (runs {times:.2?})");
+                if best.as_ref().is_none_or(|(b, _)| median < *b) {
+                    best = Some((median, name));
+                }
+            }
+        }
+    }
+    best
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--list" || a == "--test") {
         return; // `cargo test --benches` smoke run: nothing to list.
@@ -92,30 +178,20 @@ fn main() {
         concat!(env!("CARGO_MANIFEST_DIR"), "/../../.venv-bench/bin/python").to_owned()
     });
     println!(
-        "batch | argus_nn 1 thread | PyTorch 1 thread | PyTorch 2 threads | ratio vs best PyTorch"
+        "what | batch | argus_nn | best PyTorch (configuration) | samples/s ratio argus / PyTorch"
     );
-    for batch in [64usize, 1024] {
-        let seconds = 2.0;
-        let rust = rust_ms_per_step(batch, seconds, 3);
-        let t1 = torch_ms_per_step(&python, batch, 1, seconds);
-        let t2 = torch_ms_per_step(&python, batch, 2, seconds);
-        let sps = |ms: f64| batch as f64 / ms * 1e3;
-        let fmt = |t: Option<f64>| {
-            t.map_or("n/a".to_owned(), |ms| {
-                format!("{ms:.2} ms ({:.0}/s)", sps(ms))
-            })
-        };
-        let best = [t1, t2].into_iter().flatten().fold(f64::INFINITY, f64::min);
-        let ratio = if best.is_finite() {
-            format!("{:.2}x", best / rust)
-        } else {
-            "n/a".into()
-        };
-        println!(
-            "{batch} | {rust:.2} ms ({:.0}/s) | {} | {} | {ratio}",
-            sps(rust),
-            fmt(t1),
-            fmt(t2)
-        );
+    for (what, nets) in [("policy step", 1), ("PPO update (policy + value)", 2)] {
+        for batch in [64usize, 1024] {
+            let rust = rust_ms_per_step(batch, nets == 2);
+            let torch = best_torch(&python, batch, nets);
+            let (t, ratio) = match &torch {
+                Some((ms, name)) => (format!("{ms:.2} ms ({name})"), format!("{:.2}x", ms / rust)),
+                None => ("n/a".into(), "n/a".into()),
+            };
+            println!(
+                "{what} | {batch} | {rust:.2} ms ({:.0} samples/s) | {t} | {ratio}",
+                batch as f64 / rust * 1e3
+            );
+        }
     }
 }

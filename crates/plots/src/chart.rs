@@ -107,9 +107,15 @@ fn draw(
     } else {
         1.0
     };
+    // The y range holds 0 and every error bar, negative values included.
     let y_top = points().map(|p| p.mean + p.se.max(0.0)).fold(0.0, f64::max);
+    let y_bottom = points().map(|p| p.mean - p.se.max(0.0)).fold(0.0, f64::min);
     // Head room for the legend.
-    let y_top = if y_top > 0.0 { 1.3 * y_top } else { 1.0 };
+    let (y_bottom, y_top) = if y_top > y_bottom {
+        (y_bottom, y_top + 0.3 * (y_top - y_bottom))
+    } else {
+        (0.0, 1.0)
+    };
 
     let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -118,7 +124,7 @@ fn draw(
         .margin(20)
         .x_label_area_size(50)
         .y_label_area_size(70)
-        .build_cartesian_2d((x_min - pad)..(x_max + pad), 0.0..y_top)?;
+        .build_cartesian_2d((x_min - pad)..(x_max + pad), y_bottom..y_top)?;
     chart
         .configure_mesh()
         .x_desc(x_label)

@@ -2,8 +2,8 @@
 //! state (configs, episode count, Adam steps, the trainer's random stream) as JSON metadata in
 //! the same file. Resuming from one continues exactly as if the run had not stopped.
 
-use crate::{PpoConfig, TrainError, Trainer};
-use argus_core::{MissionConfig, VecMission};
+use crate::{PpoConfig, TrainError, Trainer, Varied};
+use argus_core::MissionConfig;
 use argus_nn::{tensor_shapes, Net, ACTIONS};
 use rand_chacha::ChaCha8Rng;
 use safetensors::tensor::{Dtype, TensorView};
@@ -15,6 +15,9 @@ use std::path::Path;
 #[derive(Serialize, Deserialize)]
 struct State {
     mission: MissionConfig,
+    /// Absent in checkpoints from before training across ranges.
+    #[serde(default)]
+    vary: Vec<Varied>,
     ppo: PpoConfig,
     episodes_done: u64,
     policy_adam_steps: u32,
@@ -91,6 +94,7 @@ impl Trainer {
         }
         let state = State {
             mission: self.mission.clone(),
+            vary: self.vary.clone(),
             ppo: self.ppo.clone(),
             episodes_done: self.episodes_done,
             policy_adam_steps: self.policy_opt.t,
@@ -127,7 +131,7 @@ impl Trainer {
         if let Some(n) = ppo_episodes {
             ppo.episodes = n;
         }
-        let mut t = Trainer::new(state.mission.clone(), ppo)?;
+        let mut t = Trainer::with_ranges(state.mission.clone(), state.vary, ppo)?;
         t.policy = read_net(&st, "policy", ACTIONS, path)?;
         t.value = read_net(&st, "value", 1, path)?;
         t.policy_opt.restore(
@@ -142,14 +146,8 @@ impl Trainer {
         );
         t.rng = state.rng;
         t.episodes_done = state.episodes_done;
-        // Episode k of the run uses mission seed `seed + k`.
-        t.sim = VecMission::new(
-            MissionConfig {
-                seed: state.mission.seed.wrapping_add(state.episodes_done),
-                ..state.mission
-            },
-            t.ppo.envs,
-        )?;
+        // Episode k of the run uses mission seed `seed + k`, and the update's draw.
+        t.sim = t.episodes_sim(state.episodes_done);
         Ok(t)
     }
 }

@@ -8,8 +8,10 @@
 
 pub mod checkpoint;
 pub mod net_policy;
+pub mod scenarios;
 
 pub use net_policy::NetPolicyFactory;
+pub use scenarios::{Varied, VariedError};
 
 use argus_core::{Action, ActionSelection, MissionConfig, VecMission};
 use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
@@ -146,6 +148,18 @@ pub enum TrainError {
     /// Bad PPO settings.
     #[error(transparent)]
     Ppo(#[from] PpoConfigError),
+    /// A varied parameter's range gives invalid missions.
+    #[error("invalid --vary {figure}={lo}..{hi}: {reason}")]
+    Vary {
+        /// Its sweep key.
+        figure: String,
+        /// Its range.
+        lo: u32,
+        /// See `lo`.
+        hi: u32,
+        /// What is wrong.
+        reason: String,
+    },
     /// The network takes 4 x 21 x 21 crops.
     #[error("the network takes 21 x 21 crops; `crop` = {0}")]
     Crop(u32),
@@ -180,6 +194,8 @@ pub struct UpdateStats {
     pub transitions_per_s: f64,
     /// Sample-gradients (both nets) per second of the optimisation phase.
     pub gradients_per_s: f64,
+    /// The mission the update's episodes played (the first one's seed).
+    pub mission: MissionConfig,
     /// Mean evaluation figures of the episodes collected: eta, sigma, beta.
     pub eta: f64,
     /// See `eta`.
@@ -190,8 +206,11 @@ pub struct UpdateStats {
 
 /// The trainer: both nets, their optimisers, the simulator and the trainer's stream.
 pub struct Trainer {
-    /// Mission every episode is drawn from (its seed is the first episode's seed).
+    /// Base mission of every episode (its seed is the first episode's seed).
     pub mission: MissionConfig,
+    /// Swept parameters drawn per update across their ranges (empty: every episode is
+    /// `mission`); see [`scenarios::draw`].
+    pub vary: Vec<Varied>,
     /// PPO settings.
     pub ppo: PpoConfig,
     /// The policy net (9 logits).
@@ -229,21 +248,40 @@ struct Learner {
 }
 
 impl Trainer {
-    /// A fresh trainer.
+    /// A fresh trainer whose episodes all play `mission`.
     pub fn new(mission: MissionConfig, ppo: PpoConfig) -> Result<Self, TrainError> {
+        Self::with_ranges(mission, Vec::new(), ppo)
+    }
+
+    /// A fresh trainer whose updates each draw one of `vary`'s parameters across its range,
+    /// the rest of `mission` unchanged (every episode of an update shares the draw).
+    pub fn with_ranges(
+        mission: MissionConfig,
+        vary: Vec<Varied>,
+        ppo: PpoConfig,
+    ) -> Result<Self, TrainError> {
         mission.validate()?;
         ppo.validate()?;
+        for v in &vary {
+            v.validate(&mission).map_err(|reason| TrainError::Vary {
+                figure: v.figure.clone(),
+                lo: v.lo,
+                hi: v.hi,
+                reason,
+            })?;
+        }
         if mission.crop as usize * mission.crop as usize * 4 != IN_LEN {
             return Err(TrainError::Crop(mission.crop));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(ppo.seed);
         let policy = Net::init(ACTIONS, &mut rng);
         let value = Net::init(1, &mut rng);
-        let sim = VecMission::new(mission.clone(), ppo.envs)?;
+        let sim = VecMission::new(scenarios::draw(&mission, &vary, ppo.seed, 0), ppo.envs)?;
         Ok(Self {
             policy_opt: Adam::new(ACTIONS, ppo.lr_policy as f32),
             value_opt: Adam::new(1, ppo.lr_value as f32),
             mission,
+            vary,
             ppo,
             policy,
             value,
@@ -273,8 +311,8 @@ impl Trainer {
         let n = self.buf.actions.len();
         let mut stats = self.optimise();
         let optimised = started.elapsed().as_secs_f64() - collected;
-        let m = self.mission.uavs as usize;
-        let steps = self.mission.steps as usize;
+        let m = self.sim.config().uavs as usize;
+        let steps = self.sim.config().steps as usize;
         let envs = self.ppo.envs;
         // Per-episode return averaged over UAVs (rewards are [step][env][uav]).
         stats.returns = (0..envs)
@@ -286,12 +324,16 @@ impl Trainer {
                 total / m as f64
             })
             .collect();
+        stats.mission = self.sim.config().clone();
         let metrics = self.sim.reset();
         let k = metrics.len() as f64;
         stats.eta = metrics.iter().map(|x| x.eta).sum::<f64>() / k;
         stats.sigma = metrics.iter().map(|x| x.sigma).sum::<f64>() / k;
         stats.beta = metrics.iter().map(|x| x.beta).sum::<f64>() / k;
         self.episodes_done += envs as u64;
+        if !self.vary.is_empty() {
+            self.sim = self.episodes_sim(self.episodes_done);
+        }
         stats.episodes = self.episodes_done;
         stats.transitions_per_s = n as f64 / collected.max(1e-9);
         let grads = n as f64 * f64::from(self.ppo.epochs_policy + self.ppo.epochs_value);
@@ -299,10 +341,16 @@ impl Trainer {
         stats
     }
 
+    /// The simulator of the update that starts after `episodes_done` episodes.
+    pub(crate) fn episodes_sim(&self, episodes_done: u64) -> VecMission {
+        let config = scenarios::draw(&self.mission, &self.vary, self.ppo.seed, episodes_done);
+        VecMission::new(config, self.ppo.envs).expect("the ranges were validated")
+    }
+
     /// Rolls out the current policy for one whole episode in every slot.
     fn collect(&mut self) {
         let b = self.sim.agents();
-        let steps = self.mission.steps as usize;
+        let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
         buf.obs.resize((steps + 1) * b * IN_LEN, 0.0);
         buf.actions.clear();

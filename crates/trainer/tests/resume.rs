@@ -1,7 +1,7 @@
 //! The same seed gives the same training run, and a resumed run continues exactly.
 
 use argus_core::MissionConfig;
-use argus_trainer::{PpoConfig, Trainer};
+use argus_trainer::{PpoConfig, Trainer, Varied};
 
 fn small() -> (MissionConfig, PpoConfig) {
     let mission = MissionConfig {
@@ -102,4 +102,59 @@ fn bad_settings_name_their_field() {
         .err()
         .unwrap();
     assert!(e.to_string().contains("crop"), "{e}");
+}
+
+#[test]
+fn a_run_across_ranges_draws_per_update_and_resumes_exactly() {
+    let (m, p) = small();
+    let p = PpoConfig { episodes: 8, ..p };
+    let vary: Vec<Varied> = ["7=2..4", "8=10..20", "9=12..18", "10=0..5"]
+        .iter()
+        .map(|t| Varied::parse(t).unwrap())
+        .collect();
+    let dir = std::env::temp_dir().join(format!("argus-resume-ranges-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("ck.safetensors");
+    let mut straight = Trainer::with_ranges(m.clone(), vary.clone(), p.clone()).unwrap();
+    let mut first = Trainer::with_ranges(m.clone(), vary, p).unwrap();
+    let mut missions = Vec::new();
+    for _ in 0..5 {
+        missions.push(straight.update().mission);
+        first.update();
+    }
+    assert!(
+        missions.iter().all(|c| c
+            != &MissionConfig {
+                seed: c.seed,
+                ..m.clone()
+            }),
+        "the updates play drawn missions: {missions:?}"
+    );
+    for (k, c) in missions.iter().enumerate() {
+        assert_eq!(c.seed, m.seed + k as u64, "episode k plays seed + k");
+    }
+    first.save(&path).unwrap();
+    drop(first);
+    let mut resumed = Trainer::resume(&path, None).unwrap();
+    let (a, b) = (straight.update(), resumed.update());
+    assert_eq!(a.mission, b.mission);
+    assert_eq!(a.returns, b.returns);
+    assert_eq!(straight.policy, resumed.policy);
+    assert_eq!(straight.value, resumed.value);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_range_that_gives_invalid_missions_is_refused() {
+    let (m, p) = small();
+    let v = Varied {
+        figure: "9".into(),
+        lo: 12,
+        hi: 100_000,
+    };
+    let e = Trainer::with_ranges(m, vec![v], p)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("--vary 9=12..100000"), "{e}");
 }
