@@ -18,7 +18,13 @@
 #                     joins only the mission it is started for
 #   --keys DIR        the mission's key folder (world_node --write-keys DIR); default: a
 #                     fresh one in the run folder, <out>/keys (see docs/security.md)
-#   --bin-dir DIR     where the node binaries are (default target/release)
+#   --bin-dir DIR     where the node binaries are (default target/release, or
+#                     target/zenoh/release with --transport zenoh)
+#   --transport T     dds (default: RustDDS) or zenoh: nodes built with their `zenoh` feature
+#                     (cargo build --release --target-dir target/zenoh -p world_node -p
+#                     target_sim_node -p uav_node --features world_node/zenoh,...); world_node is
+#                     then the Zenoh router (tcp port 7447 on its address) and every other node
+#                     its client (ZENOH_CONFIG_OVERRIDE); an evaluation for large swarms
 #   --netns NAME      namespace name (default argus-<pid>); it is deleted at the end
 #   --host-network    run on the host network instead (real multi-host missions); then name
 #                     the interfaces with --interface IP (repeatable)
@@ -58,7 +64,8 @@ uavs=5
 policy=onnx:models/policy.onnx
 exec_mode=sample
 out=
-bin_dir=target/release
+bin_dir=
+transport=dds
 netns=argus-$$
 mission=argus-$$
 keys=
@@ -80,6 +87,7 @@ while [[ $# -gt 0 ]]; do
     --exec) exec_mode=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --bin-dir) bin_dir=$2; shift 2 ;;
+    --transport) transport=$2; shift 2 ;;
     --netns) netns=$2; shift 2 ;;
     --mission) mission=$2; shift 2 ;;
     --keys) keys=$2; shift 2 ;;
@@ -96,6 +104,11 @@ while [[ $# -gt 0 ]]; do
     *) echo "mission.sh: unknown option $1 (see the header of $0)" >&2; exit 2 ;;
   esac
 done
+case "$transport" in
+  dds) bin_dir=${bin_dir:-target/release} ;;
+  zenoh) bin_dir=${bin_dir:-target/zenoh/release} ;;
+  *) echo "mission.sh: --transport = $transport: must be dds or zenoh" >&2; exit 2 ;;
+esac
 [[ "$uavs" =~ ^[0-9]+$ && "$uavs" -ge 1 ]] || { echo "mission.sh: --uavs = $uavs: must be an integer >= 1" >&2; exit 2; }
 [[ "$stagger_ms" =~ ^[0-9]+$ && "$stagger_ms" -le 60000 ]] || { echo "mission.sh: --stagger-ms = $stagger_ms: must be an integer in 0..=60000" >&2; exit 2; }
 if [[ $hosts != 0 ]]; then
@@ -110,7 +123,7 @@ if [[ $host == 1 && ${#interfaces[@]} -eq 0 ]]; then
   echo "mission.sh: --host-network needs the interfaces named with --interface IP" >&2; exit 2
 fi
 for b in world_node target_sim_node uav_node; do
-  [[ -x "$bin_dir/$b" ]] || { echo "mission.sh: $bin_dir/$b not found (cargo build --release -p world_node -p target_sim_node -p uav_node)" >&2; exit 2; }
+  [[ -x "$bin_dir/$b" ]] || { echo "mission.sh: $bin_dir/$b not found (cargo build --release -p world_node -p target_sim_node -p uav_node$([[ $transport == zenoh ]] && echo ' --target-dir target/zenoh --features world_node/zenoh,target_sim_node/zenoh,uav_node/zenoh'))" >&2; exit 2; }
 done
 out=${out:-runs/mission-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$out"
@@ -174,14 +187,30 @@ else
   run_in() { shift; "$@"; }
 fi
 
-# The environment of NODE: the UDP fault library when --netfault names it.
+# The address of the world's host (the Zenoh router's).
+world_ip() {
+  if [[ $hosts != 0 ]]; then "$here/hosts.sh" ip 0
+  elif [[ ${#interfaces[@]} -gt 0 ]]; then echo "${interfaces[1]}"
+  else echo 127.0.0.1; fi
+}
+
+# The environment of NODE, one VAR=VALUE per line: its Zenoh role with --transport zenoh, and
+# the UDP fault library when --netfault names it.
 node_env() {
   local name=$1 nf
+  if [[ $transport == zenoh ]]; then
+    local router="tcp/$(world_ip):7447"
+    if [[ $name == world_node ]]; then
+      echo "ZENOH_CONFIG_OVERRIDE=mode=\"router\";listen/endpoints=[\"$router\"];scouting/multicast/enabled=false"
+    else
+      echo "ZENOH_CONFIG_OVERRIDE=mode=\"client\";connect/endpoints=[\"$router\"];scouting/multicast/enabled=false"
+    fi
+  fi
   for nf in "${netfaults[@]}"; do
     if [[ "${nf%%=*}" == "$name" ]]; then
       local gate=""
       [[ $netfault_join == 1 ]] || gate=",gate=$(cd "$out" && pwd)/.netfault-on"
-      echo "LD_PRELOAD=$(cd "$bin_dir" && pwd)/libargus_netfault.so ARGUS_NETFAULT=${nf#*=}$gate ARGUS_NETFAULT_REPORT=1"
+      printf '%s\n' "LD_PRELOAD=$(cd "$bin_dir" && pwd)/libargus_netfault.so" "ARGUS_NETFAULT=${nf#*=}$gate" ARGUS_NETFAULT_REPORT=1
     fi
   done
 }
@@ -190,13 +219,13 @@ declare -A commands
 start() { # name, command... (the world runs once; the others are restarted on status 75)
   local name=$1; shift
   commands[$name]=$(printf '%q ' "$@")
-  local envs; envs=$(node_env "$name")
+  local envs; mapfile -t envs < <(node_env "$name")
   if [[ $name == world_node ]]; then
-    run_in "$name" env $envs "$@" >>"$out/$name.log" 2>&1 &
+    run_in "$name" env "${envs[@]}" "$@" >>"$out/$name.log" 2>&1 &
   else
     (
       while :; do
-        rc=0; run_in "$name" env $envs "$@" || rc=$?
+        rc=0; run_in "$name" env "${envs[@]}" "$@" || rc=$?
         [[ $rc == 75 ]] || exit $rc
         echo "mission.sh: $name lost its DDS threads; starting it again" >&2
       done

@@ -8,7 +8,9 @@ use target_sim::TargetSimArgs;
 
 fn main() -> ExitCode {
     argus_ros::dds::init_logging();
-    match target_sim::run(TargetSimArgs::parse()) {
+    let outcome = target_sim::run(TargetSimArgs::parse());
+    argus_ros::dds::log_resources();
+    match outcome {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(130),
         Err(e) => {

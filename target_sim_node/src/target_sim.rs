@@ -5,10 +5,10 @@ use anyhow::{anyhow, Result};
 use argus_msgs::TargetStatesMsg;
 use argus_ros::dds::{self, names, qos, NetworkArgs};
 use argus_ros::mission;
+use argus_ros::Publisher;
 use argus_runtime::TargetSimRuntime;
 use clap::Parser;
 use futures::StreamExt;
-use ros2_client::Publisher;
 use std::time::Duration;
 
 /// Options of `target_sim_node`.

@@ -8,7 +8,9 @@ use uav::{UavArgs, UavOutcome};
 
 fn main() -> ExitCode {
     argus_ros::dds::init_logging();
-    match uav::run(UavArgs::parse()) {
+    let outcome = uav::run(UavArgs::parse());
+    argus_ros::dds::log_resources();
+    match outcome {
         Ok(UavOutcome::Completed(c)) => {
             tracing::info!(
                 foreign = c.foreign,

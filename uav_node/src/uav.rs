@@ -9,10 +9,10 @@ use argus_msgs::{InboxMsg, MapTilesMsg, SensingMsg, UavActionMsg};
 use argus_ros::dds::{self, names, qos, NetworkArgs};
 use argus_ros::mission;
 use argus_ros::viz;
+use argus_ros::{Publisher, Subscription};
 use argus_runtime::{Counters, UavRuntime};
 use clap::Parser;
 use futures::StreamExt;
-use ros2_client::{Publisher, Subscription};
 
 /// Options of `uav_node`.
 #[derive(Parser, Debug)]

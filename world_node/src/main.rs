@@ -8,7 +8,9 @@ use world::{WorldArgs, WorldOutcome};
 
 fn main() -> ExitCode {
     argus_ros::dds::init_logging();
-    match world::run(WorldArgs::parse()) {
+    let outcome = world::run(WorldArgs::parse());
+    argus_ros::dds::log_resources();
+    match outcome {
         Ok(WorldOutcome::Completed(report)) => {
             let m = report.metrics;
             println!(

@@ -14,10 +14,10 @@ use argus_msgs::{
 use argus_record::Recorder;
 use argus_ros::dds::{self, names, qos, NetworkArgs};
 use argus_ros::viz::{self, Trails};
+use argus_ros::{Node, Publisher, Subscription};
 use argus_runtime::{drive_observed, Incoming, MissionReport, Pace, WorldLink, WorldRuntime};
 use clap::Parser;
 use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};
-use ros2_client::{Node, Publisher, Subscription};
 use serde::de::DeserializeOwned;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -105,6 +105,7 @@ pub enum WorldOutcome {
 
 /// Runs `world_node` with `args`.
 pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
+    let started = Instant::now();
     let config = args.scenario.load()?;
     let pace = args.pace()?;
     let mission_id = args.mission_id.unwrap_or_else(argus_ros::mission::fresh_id);
@@ -161,6 +162,18 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                 .spec
                 .publish(spec.clone())
                 .map_err(|e| anyhow::anyhow!("cannot publish the mission: {e:?}"))?;
+            let _respec = if argus_ros::KEEPS_LATE_JOINER_HISTORY {
+                None
+            } else {
+                let again = dds::publisher::<MissionSpecMsg>(&mut node, names::MISSION, &qos::latched())?;
+                let spec = spec.clone();
+                Some(AbortOnDrop(tokio::spawn(async move {
+                    loop {
+                        tokio::time::sleep(Duration::from_secs(1)).await;
+                        let _ = again.publish(spec.clone());
+                    }
+                })))
+            };
             if rebuilds == 0 {
                 tracing::info!(
                     mission = %name,
@@ -173,7 +186,10 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                     r = world.wait_for_peers(&node, Duration::from_secs(args.join_timeout_s)) => r?,
                     _ = watchdog.lost() => return Err(watchdog.error()),
                 }
-                tracing::info!("every node joined; the mission starts");
+                tracing::info!(
+                    join_s = (started.elapsed().as_secs_f64() * 100.0).round() / 100.0,
+                    "every node joined; the mission starts"
+                );
             } else {
                 // The nodes that are alive find the new participant within a few seconds;
                 // the dead ones are the protocol's business (absent, counted).
@@ -603,5 +619,14 @@ impl WorldLink for DdsLink<'_> {
                 }
             }
         }
+    }
+}
+
+/// A task that ends when this is dropped.
+struct AbortOnDrop(tokio::task::JoinHandle<()>);
+
+impl Drop for AbortOnDrop {
+    fn drop(&mut self) {
+        self.0.abort();
     }
 }

@@ -57,7 +57,7 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-fn publish<M: serde::Serialize>(p: &ros2_client::Publisher<M>, m: M, sent: &mut u64) {
+fn publish<M: serde::Serialize>(p: &argus_ros::Publisher<M>, m: M, sent: &mut u64) {
     if p.publish(m).is_ok() {
         *sent += 1;
     }

@@ -1,16 +1,17 @@
 //! DDS plumbing shared by the nodes: the participant (domain from `ROS_DOMAIN_ID`, the
 //! interfaces chosen explicitly), the node, the topics and their QoS, logging and signals.
 
+use crate::{Context, Node, Publisher, Subscription};
 use anyhow::{bail, Context as _, Result};
 use argus_msgs::std_types::RosType;
 use clap::Args;
+#[cfg(not(feature = "zenoh"))]
 use ros2_client::dds::rustdds::{DomainParticipantBuilder, Topic};
 pub use ros2_client::parameters::ParameterValue;
 use ros2_client::qos::{Durability, History};
-use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
-    Subscription,
-};
+#[cfg(feature = "zenoh")]
+use ros2_client::zenoh::Topic;
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use std::net::{IpAddr, Ipv4Addr};
 
 /// The highest domain id ROS 2 accepts on Linux.
@@ -59,6 +60,7 @@ fn domain_id_from(value: Option<&str>) -> Result<u16> {
 /// which inherit the mask, and unblocked again on the calling thread, where they are then
 /// delivered. A stop and continue (SIGSTOP/SIGCONT) still interrupts those polls: see
 /// [`DdsWatchdog`].
+#[cfg(not(feature = "zenoh"))]
 pub fn context(net: &NetworkArgs) -> Result<Context> {
     let domain = domain_id()?;
     let participant = with_handled_signals_blocked(|| {
@@ -68,6 +70,20 @@ pub fn context(net: &NetworkArgs) -> Result<Context> {
     })
     .with_context(|| format!("cannot create a DDS participant in domain {domain}"))?;
     Context::from_domain_participant(participant).context("cannot create a ROS 2 context")
+}
+
+/// A ROS 2 context over a Zenoh session in the `ROS_DOMAIN_ID` domain. The session's
+/// configuration comes from the environment as with `rmw_zenoh` (`ZENOH_SESSION_CONFIG_URI`,
+/// `ZENOH_CONFIG_OVERRIDE`); `launch_scripts/mission.sh --transport zenoh` makes the world
+/// node a router on `--interface` (or 127.0.0.1) and every other node its client.
+#[cfg(feature = "zenoh")]
+pub fn context(net: &NetworkArgs) -> Result<Context> {
+    let _ = net;
+    let domain = domain_id()?;
+    let options = ros2_client::zenoh::ContextOptions::new().domain_id(domain);
+    with_handled_signals_blocked(|| Context::with_options(options))
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
+        .with_context(|| format!("cannot open a Zenoh session in domain {domain}"))
 }
 
 /// Runs `f` with SIGINT, SIGTERM and SIGCONT blocked on this thread (threads it starts keep
@@ -174,8 +190,9 @@ pub fn node(
         .with_context(|| format!("bad node name {namespace}/{name}"))?;
     let frozen = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     let check = frozen.clone();
+    // The Zenoh backend's own rosout logger cannot be shared; the node makes one below.
     let mut options = NodeOptions::new()
-        .enable_rosout(true)
+        .enable_rosout(cfg!(not(feature = "zenoh")))
         .parameter_validator(Box::new(move |name, _| {
             if check.load(std::sync::atomic::Ordering::SeqCst) {
                 Err(format!(
@@ -188,17 +205,32 @@ pub fn node(
     for (k, v) in parameters {
         options = options.declare_parameter(k, v.clone());
     }
+    #[allow(unused_mut)]
     let mut node = context
         .new_node(node_name, options)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
         .with_context(|| format!("cannot create node {namespace}/{name}"))?;
     frozen.store(true, std::sync::atomic::Ordering::SeqCst);
-    crate::rosout::attach(node.logging_handle());
-    let spinner = node.spinner().context("cannot create the node's spinner")?;
-    let task = tokio::spawn(async move {
-        if let Err(e) = spinner.spin().await {
-            tracing::warn!("spinner stopped: {e:?}");
-        }
-    });
+    #[cfg(not(feature = "zenoh"))]
+    let task = {
+        crate::rosout::attach(node.logging_handle());
+        let spinner = node.spinner().context("cannot create the node's spinner")?;
+        tokio::spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                tracing::warn!("spinner stopped: {e:?}");
+            }
+        })
+    };
+    // Zenoh: the parameter services run on the session's own tasks; nothing to spin.
+    #[cfg(feature = "zenoh")]
+    let task = {
+        let logger = node
+            .create_logger()
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .context("cannot create the node's rosout logger")?;
+        crate::rosout::attach(logger);
+        tokio::spawn(async {})
+    };
     Ok((node, Spinner(task)))
 }
 
@@ -294,8 +326,10 @@ pub mod qos {
 pub fn topic<T: RosType>(node: &Node, name: &str, qos: &QosProfile) -> Result<Topic> {
     let parsed = Name::parse(name).with_context(|| format!("bad topic name {name}"))?;
     let (package, name) = T::package_and_name();
-    node.create_topic(&parsed, MessageTypeName::new(package, name), qos)
-        .with_context(|| format!("cannot create topic {name}"))
+    let topic = node.create_topic(&parsed, MessageTypeName::new(package, name), qos);
+    #[cfg(not(feature = "zenoh"))]
+    let topic = topic.with_context(|| format!("cannot create topic {name}"))?;
+    Ok(topic)
 }
 
 /// A publisher of `T` on topic `name`.
@@ -306,6 +340,7 @@ pub fn publisher<T: RosType + serde::Serialize>(
 ) -> Result<Publisher<T>> {
     let t = topic::<T>(node, name, qos)?;
     node.create_publisher(&t, None)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
         .with_context(|| format!("cannot publish on {name}"))
 }
 
@@ -317,6 +352,7 @@ pub fn subscription<T: RosType + 'static>(
 ) -> Result<Subscription<T>> {
     let t = topic::<T>(node, name, qos)?;
     node.create_subscription(&t, None)
+        .map_err(|e| anyhow::anyhow!("{e:?}"))
         .with_context(|| format!("cannot subscribe to {name}"))
 }
 
@@ -373,7 +409,7 @@ pub mod names {
 /// ros2-client echoes every `/rosout` message to tracing as `[rosout] ...`: left out too.
 pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=error,ros2_client=warn,ros2_client::node=off,\
                                       ros2_client::distributions=error,ros2_client::rosout=off,\
-                                      ort=warn";
+                                      ort=warn,zenoh=warn";
 
 /// Logs to stderr and, once the node exists, to `/rosout`; `RUST_LOG` overrides
 /// [`DEFAULT_LOG_FILTER`].
@@ -390,6 +426,31 @@ pub fn init_logging() {
         .with(stderr)
         .with(crate::rosout::RosoutLayer)
         .try_init();
+}
+
+/// What this process has used so far: CPU time in user and kernel mode (seconds) and its
+/// peak resident memory (KiB), from `getrusage`.
+pub fn resources() -> (f64, f64, i64) {
+    // SAFETY: getrusage fills the zeroed struct it is given.
+    let usage = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_SELF, &mut u);
+        u
+    };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 / 1e6;
+    (secs(usage.ru_utime), secs(usage.ru_stime), usage.ru_maxrss)
+}
+
+/// Logs [`resources`] (`bench/runtime.sh` reads the line from every node's log).
+pub fn log_resources() {
+    let (user, sys, rss) = resources();
+    let ms = |s: f64| (s * 1e3).round() / 1e3;
+    tracing::info!(
+        cpu_user_s = ms(user),
+        cpu_sys_s = ms(sys),
+        max_rss_kib = rss,
+        "resources"
+    );
 }
 
 /// Resolves on SIGINT or SIGTERM.

@@ -13,3 +13,23 @@ pub mod dds;
 pub mod mission;
 pub mod rosout;
 pub mod viz;
+
+/// The middleware entities of the backend this build uses: RustDDS by default, Zenoh with the
+/// `zenoh` feature (ros2-client's two backends behind the same node code).
+#[cfg(not(feature = "zenoh"))]
+pub use ros2_client::dds::{Context, Node, Publisher, Subscription};
+/// See above.
+#[cfg(feature = "zenoh")]
+pub use ros2_client::zenoh::{Context, Node, Publisher, Subscription};
+
+/// The middleware this build speaks: `dds` or `zenoh`.
+pub const BACKEND: &str = if cfg!(feature = "zenoh") {
+    "zenoh"
+} else {
+    "dds"
+};
+
+/// Whether the backend keeps a transient-local history for late joiners (RustDDS does;
+/// ros2-client 0.12's Zenoh backend ignores durability, so the world sends its mission spec
+/// again every second there).
+pub const KEEPS_LATE_JOINER_HISTORY: bool = cfg!(not(feature = "zenoh"));

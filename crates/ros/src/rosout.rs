@@ -2,9 +2,13 @@
 //! `rqt_console` and `ros2 topic echo /rosout` see them: a tracing layer that forwards every
 //! event passing the log filter to the rosout writer of the process's node.
 
+#[cfg(not(feature = "zenoh"))]
 use ros2_client::builtin_interfaces::Time;
-use ros2_client::dds::{NodeLoggingHandle, RosoutRaw};
+#[cfg(not(feature = "zenoh"))]
+use ros2_client::dds::{NodeLoggingHandle as Handle, RosoutRaw};
 use ros2_client::log::LogLevel;
+#[cfg(feature = "zenoh")]
+use ros2_client::zenoh::Logger as Handle;
 use std::cell::Cell;
 use std::fmt::Write as _;
 use std::sync::Mutex;
@@ -14,7 +18,7 @@ use tracing_subscriber::layer::{Context, Layer};
 
 /// The node whose rosout writer takes the logs (set when the node is made; a world that
 /// builds its participant again sets it again).
-static HANDLE: Mutex<Option<NodeLoggingHandle>> = Mutex::new(None);
+static HANDLE: Mutex<Option<Handle>> = Mutex::new(None);
 
 thread_local! {
     /// Set while an event is being forwarded: the writer's own logging is not forwarded.
@@ -22,7 +26,7 @@ thread_local! {
 }
 
 /// Sends this process's logs to `node`'s `/rosout` from now on.
-pub fn attach(handle: NodeLoggingHandle) {
+pub fn attach(handle: Handle) {
     *HANDLE.lock().unwrap_or_else(|e| e.into_inner()) = Some(handle);
 }
 
@@ -74,10 +78,19 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
         event.record(&mut text);
         text.0.push_str(&text.1);
         FORWARDING.with(|f| f.set(true));
+        #[cfg(not(feature = "zenoh"))]
         handle.rosout_raw(
             Time::now(),
             level,
             handle.base_name(),
+            &text.0,
+            meta.file().unwrap_or(""),
+            meta.target(),
+            meta.line().unwrap_or(0),
+        );
+        #[cfg(feature = "zenoh")]
+        handle.log_at(
+            level,
             &text.0,
             meta.file().unwrap_or(""),
             meta.target(),

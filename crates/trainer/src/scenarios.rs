@@ -70,8 +70,7 @@ impl Varied {
             lo: num(lo)?,
             hi: num(hi)?,
         };
-        v.validate(&MissionConfig::default())
-            .map_err(bad)?;
+        v.validate(&MissionConfig::default()).map_err(bad)?;
         Ok(v)
     }
 
