@@ -5,6 +5,7 @@
 //! argus sweep --figure 7|8|9|10 [--policies a,b] [--episodes 50] [--out DIR] [scenario options]
 //! argus compare [--results results] [--policy onnx:models/policy.onnx] [--against pamts,a-cmommt]
 //! argus train [--episodes 3000] [PPO flags] [--out runs/train] [--resume]
+//! argus select [--run runs/train] [--episodes 20]
 //! argus export [--run runs/train] [--out models/policy.onnx]
 //! argus render [--policy P] [--uav K] [--out DIR] [scenario options]
 //! ```
@@ -13,6 +14,7 @@ mod compare;
 mod eval;
 mod export;
 mod render;
+mod select;
 mod sweep;
 mod train;
 mod validation;
@@ -37,6 +39,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Train the policy with PPO (Algorithm 1) and write logs, curve and checkpoints.
     Train(Box<train::TrainArgs>),
+    /// Choose a training run's checkpoint on validation seeds at the 20 sweep points.
+    Select(select::SelectArgs),
     /// Export a training run's policy as ONNX, evaluate it through ONNX Runtime, write metadata.
     Export(export::ExportArgs),
     /// Draw one episode as an animated GIF and PNG frames.
@@ -50,6 +54,7 @@ fn main() {
         Command::Sweep(args) => sweep::run(&args),
         Command::Compare(args) => compare::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Select(args) => select::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Render(args) => render::run(&args),
     };

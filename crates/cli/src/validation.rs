@@ -108,6 +108,14 @@ impl Validation {
         Ok((rows, margin / self.points.len() as f64))
     }
 
+    /// How many of `rows` (one measure) have an eta at least the better baseline's.
+    pub fn points_ahead(&self, rows: &[ValidationRow]) -> usize {
+        rows.iter()
+            .zip(&self.best_baseline_eta)
+            .filter(|(r, best)| r.eta >= **best)
+            .count()
+    }
+
     /// Plots, per family, the mean over its points of the policy's eta minus the best
     /// baseline's, against training episodes.
     pub fn plot(&self, path: &Path, rows: &[ValidationRow]) -> Result<()> {

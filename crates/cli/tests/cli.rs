@@ -493,6 +493,15 @@ fn train_across_ranges_validates_every_sweep_point_and_keeps_the_best() {
     assert_eq!(count(&r, "policy", "2"), 20, "no row is repeated");
     assert_eq!(count(&r, "policy", "3"), 20);
     assert_eq!(count(&r, "pamts", "0"), 20);
+    // select scores every checkpoint kept on the validation seeds and names the best.
+    let o = argus(&["select", "--run", dir, "--episodes", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("chosen: "), "{out}");
+    let scored = std::fs::read_to_string(run.join("select.csv")).unwrap();
+    for name in ["best.safetensors", "checkpoint-3.safetensors", "checkpoint.safetensors"] {
+        assert!(scored.contains(name), "{scored}");
+    }
     std::fs::remove_dir_all(&run).unwrap();
 }
 

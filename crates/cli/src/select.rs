@@ -1,0 +1,98 @@
+//! `argus select`: chooses a training run's checkpoint on validation seeds. Every kept
+//! checkpoint (`checkpoint-N.safetensors`, `best.safetensors`, `checkpoint.safetensors`) runs
+//! greedily at the 20 points of Figs. 7-10 on seeds 600000.. (the validation seeds of `argus
+//! train`, more of them), beside PAMTS and A-CMOMMT on the same seeds; the checkpoint with the
+//! best mean eta margin over the better baseline is the choice.
+
+use crate::validation::{Validation, ValidationRow};
+use anyhow::{bail, Context, Result};
+use argus_trainer::Trainer;
+use clap::Args;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Options of `argus select`.
+#[derive(Args, Debug)]
+pub struct SelectArgs {
+    /// Training run folder.
+    #[arg(long, default_value = "runs/train")]
+    pub run: PathBuf,
+    /// Validation episodes per sweep point.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..))]
+    pub episodes: u32,
+}
+
+/// One checkpoint's validation.
+#[derive(Serialize, Debug, Clone)]
+struct Scored {
+    checkpoint: String,
+    episodes: u64,
+    /// Mean over the 20 points of its eta minus the better baseline's.
+    margin: f64,
+    /// Points where its eta is at least the better baseline's.
+    points_ahead: usize,
+}
+
+/// Runs `argus select`: prints every checkpoint's score, writes `RUN/select.csv` and
+/// `RUN/select_points.csv`.
+pub fn run(args: &SelectArgs) -> Result<()> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.run)
+        .with_context(|| format!("cannot read the run folder {}", args.run.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "safetensors")
+                && p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with("checkpoint") || n == "best.safetensors")
+        })
+        .collect();
+    paths.sort();
+    if paths.is_empty() {
+        bail!("{} holds no checkpoint (*.safetensors)", args.run.display());
+    }
+    let mut scored = Vec::new();
+    let mut points: Vec<ValidationRow> = Vec::new();
+    let mut validation: Option<Validation> = None;
+    for path in &paths {
+        let trainer = Trainer::resume(path, None)?;
+        let v = match &validation {
+            Some(v) => v,
+            None => {
+                let v = Validation::new(&trainer.mission, args.episodes as usize)?;
+                points.extend(v.baseline_rows.iter().cloned());
+                validation.insert(v)
+            }
+        };
+        let (rows, margin) = v.measure(&trainer.policy, trainer.episodes_done())?;
+        let points_ahead = v.points_ahead(&rows);
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        println!(
+            "{name}: {} episodes, mean eta margin {margin:+.4}, eta ahead at {points_ahead} of 20 points",
+            trainer.episodes_done()
+        );
+        points.extend(rows);
+        scored.push(Scored {
+            checkpoint: name,
+            episodes: trainer.episodes_done(),
+            margin,
+            points_ahead,
+        });
+    }
+    crate::sweep::write_csv(&args.run.join("select.csv"), &scored)?;
+    crate::sweep::write_csv(&args.run.join("select_points.csv"), &points)?;
+    let best = scored
+        .iter()
+        .max_by(|a, b| a.margin.total_cmp(&b.margin))
+        .expect("at least one checkpoint");
+    println!(
+        "chosen: {} ({} episodes, margin {:+.4}); wrote {}",
+        best.checkpoint,
+        best.episodes,
+        best.margin,
+        args.run.join("select.csv").display()
+    );
+    Ok(())
+}
