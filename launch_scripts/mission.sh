@@ -200,10 +200,14 @@ node_env() {
   local name=$1 nf
   if [[ $transport == zenoh ]]; then
     local router="tcp/$(world_ip):7447"
+    # At start-up every node's liveliness tokens reach every other node through the router, a
+    # burst; Zenoh closes a session whose queue stays full for 5 s. The largest queues help.
+    local queues="transport/link/tx/queue/size={control:16,real_time:16,interactive_high:16,interactive_low:16,data_high:16,data:16,data_low:16,background:16}"
     if [[ $name == world_node ]]; then
-      echo "ZENOH_CONFIG_OVERRIDE=mode=\"router\";listen/endpoints=[\"$router\"];scouting/multicast/enabled=false"
+      echo "ZENOH_CONFIG_OVERRIDE=mode=\"router\";listen/endpoints=[\"$router\"];scouting/multicast/enabled=false;$queues"
     else
-      echo "ZENOH_CONFIG_OVERRIDE=mode=\"client\";connect/endpoints=[\"$router\"];scouting/multicast/enabled=false"
+      # A client started before the router is up waits for it (retrying every 0.1-1 s).
+      echo "ZENOH_CONFIG_OVERRIDE=mode=\"client\";connect/endpoints=[\"$router\"];scouting/multicast/enabled=false;connect/timeout_ms=-1;connect/retry={period_init_ms:100,period_max_ms:1000,period_increase_factor:2};$queues"
     fi
   fi
   for nf in "${netfaults[@]}"; do

@@ -3,7 +3,7 @@
 //! (launch_scripts/netns.sh; needs root and iproute2, as in CI).
 //!
 //! - a mission completes and its metrics and UAV tracks equal the in-process simulator's, for
-//!   Random, PAMTS and the shipped ONNX policy;
+//!   Random, PAMTS and the shipped ONNX policy, and over the nodes' Zenoh build too;
 //! - no UAV ever receives tiles from a peer at or beyond d_c (the world's relay record);
 //! - a uav_node killed mid-mission does not stop the mission, and its absence is in the report;
 //! - a real ROS 2 stack (rclpy from the pip wheels) lists the nodes and typed topics and
@@ -118,6 +118,33 @@ fn a_distributed_mission_over_a_lossy_radio_equals_the_in_process_run() {
         r.deliveries.len() < pamts_report().deliveries.len(),
         "links were lost"
     );
+}
+
+#[test]
+fn a_mission_over_zenoh_equals_the_in_process_run() {
+    // The same node code built on ros2-client's Zenoh backend: world_node is the router,
+    // every other node its client (launch_scripts/mission.sh --transport zenoh).
+    let dir = run_dir("zenoh");
+    let seed = SEED.to_string();
+    let out = common::mission_sh_from(
+        &common::zenoh_bin_dir(),
+        "zenoh",
+        &dir,
+        UAVS,
+        "pamts",
+        &["--transport", "zenoh"],
+        &["--seed", &seed],
+    );
+    assert!(
+        out.status.success(),
+        "mission over zenoh failed: {}\n{}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report = read_report(&dir);
+    assert_equals_in_process(&report, "pamts");
+    assert_eq!(report.tracks, pamts_report().tracks, "zenoh and DDS agree");
 }
 
 #[test]

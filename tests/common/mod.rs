@@ -70,12 +70,38 @@ pub fn mission_sh(
     script_opts: &[&str],
     world_opts: &[&str],
 ) -> Output {
+    mission_sh_from(&bin_dir(), name, dir, uavs, policy, script_opts, world_opts)
+}
+
+/// The nodes' Zenoh build (`scripts/test.sh` puts it in the profile folder's `zenoh/`).
+pub fn zenoh_bin_dir() -> PathBuf {
+    let dir = bin_dir().join("zenoh");
+    assert!(
+        dir.join("world_node").exists(),
+        "{} holds no Zenoh build of the nodes: cargo build -p world_node -p target_sim_node -p \
+         uav_node --features world_node/zenoh,target_sim_node/zenoh,uav_node/zenoh, then copy \
+         the three binaries there (scripts/test.sh does)",
+        dir.display()
+    );
+    dir
+}
+
+/// [`mission_sh`] with the node binaries of `bins`.
+pub fn mission_sh_from(
+    bins: &Path,
+    name: &str,
+    dir: &Path,
+    uavs: usize,
+    policy: &str,
+    script_opts: &[&str],
+    world_opts: &[&str],
+) -> Output {
     Command::new(repo().join("launch_scripts/mission.sh"))
         .current_dir(repo())
         .args(["--uavs", &uavs.to_string(), "--policy", policy])
         .args(script_opts)
         .arg("--bin-dir")
-        .arg(bin_dir())
+        .arg(bins)
         .arg("--out")
         .arg(dir)
         .args(["--netns", &netns_name(name), "--"])

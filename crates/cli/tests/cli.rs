@@ -499,7 +499,11 @@ fn train_across_ranges_validates_every_sweep_point_and_keeps_the_best() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("chosen: "), "{out}");
     let scored = std::fs::read_to_string(run.join("select.csv")).unwrap();
-    for name in ["best.safetensors", "checkpoint-3.safetensors", "checkpoint.safetensors"] {
+    for name in [
+        "best.safetensors",
+        "checkpoint-3.safetensors",
+        "checkpoint.safetensors",
+    ] {
         assert!(scored.contains(name), "{scored}");
     }
     std::fs::remove_dir_all(&run).unwrap();
@@ -549,15 +553,18 @@ fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
     }
     std::fs::write(dir.join("fig7/fig7.csv"), csv).unwrap();
     let results = dir.to_str().unwrap();
-    let o = argus(&[
-        "compare",
-        "--results",
-        results,
-        "--figures",
-        "7",
-        "--policy",
-        "learned",
-    ]);
+    let compare = |figure: &str, policy: &str| {
+        argus(&[
+            "compare",
+            "--results",
+            results,
+            "--figures",
+            figure,
+            "--policy",
+            policy,
+        ])
+    };
+    let o = compare("7", "learned");
     assert!(o.status.success(), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -577,22 +584,14 @@ fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
         line.contains("| -0.050 |") && line.ends_with("missed"),
         "{line}"
     );
-    let o = argus(&["compare", "--results", results, "--figures", "8"]);
+    let o = compare("8", "learned");
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("run argus sweep first"),
         "{}",
         stderr(&o)
     );
-    let o = argus(&[
-        "compare",
-        "--results",
-        results,
-        "--figures",
-        "7",
-        "--policy",
-        "other",
-    ]);
+    let o = compare("7", "other");
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("no row of other at uavs = 2"),

@@ -345,7 +345,7 @@ pub fn publisher<T: RosType + serde::Serialize>(
 }
 
 /// A subscription to `T` on topic `name`.
-pub fn subscription<T: RosType + 'static>(
+pub fn subscription<T: RosType + serde::de::DeserializeOwned + 'static>(
     node: &mut Node,
     name: &str,
     qos: &QosProfile,
@@ -463,9 +463,18 @@ pub async fn shutdown_signal() {
     }
 }
 
-/// A single-threaded tokio runtime for a node.
+/// A single-threaded tokio runtime for a node (Zenoh refuses tokio's current-thread
+/// scheduler: there, a multi-thread one with one worker).
 pub fn runtime() -> Result<tokio::runtime::Runtime> {
-    tokio::runtime::Builder::new_current_thread()
+    #[cfg(not(feature = "zenoh"))]
+    let mut builder = tokio::runtime::Builder::new_current_thread();
+    #[cfg(feature = "zenoh")]
+    let mut builder = {
+        let mut b = tokio::runtime::Builder::new_multi_thread();
+        b.worker_threads(1);
+        b
+    };
+    builder
         .enable_all()
         .build()
         .context("cannot start the tokio runtime")

@@ -1,13 +1,13 @@
 //! What `uav_node` and `target_sim_node` share: joining the mission the world publishes.
 
 use crate::dds::{self, names, qos};
+use crate::{Node, Subscription};
 use anyhow::{bail, Context as _, Result};
 use argus_auth::{Key, Role};
 use argus_core::MissionConfig;
 use argus_msgs::{MissionMetricsMsg, MissionSpecMsg};
 use clap::Args;
 use futures::StreamExt;
-use ros2_client::{Node, Subscription};
 use std::path::PathBuf;
 use std::time::Duration;
 
