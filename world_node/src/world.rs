@@ -21,6 +21,7 @@ use futures::stream::{self, LocalBoxStream, SelectAll, StreamExt};
 use serde::de::DeserializeOwned;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
+use tokio_util::task::AbortOnDropHandle;
 
 /// Options of `world_node`.
 #[derive(Parser, Debug)]
@@ -167,7 +168,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
             } else {
                 let again = dds::publisher::<MissionSpecMsg>(&mut node, names::MISSION, &qos::latched())?;
                 let spec = spec.clone();
-                Some(AbortOnDrop(tokio::spawn(async move {
+                Some(AbortOnDropHandle::new(tokio::spawn(async move {
                     loop {
                         tokio::time::sleep(Duration::from_secs(1)).await;
                         let _ = again.publish(spec.clone());
@@ -619,14 +620,5 @@ impl WorldLink for DdsLink<'_> {
                 }
             }
         }
-    }
-}
-
-/// A task that ends when this is dropped.
-struct AbortOnDrop(tokio::task::JoinHandle<()>);
-
-impl Drop for AbortOnDrop {
-    fn drop(&mut self) {
-        self.0.abort();
     }
 }

@@ -280,6 +280,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let checkpoint = args.out.join("checkpoint.safetensors");
     let log_path = args.out.join("log.csv");
+    if args.resume && !args.vary.is_empty() {
+        bail!("--vary comes from the checkpoint when resuming; leave it out");
+    }
     let mut trainer = if args.resume {
         Trainer::resume(&checkpoint, Some(args.episodes))?
     } else {
@@ -288,9 +291,6 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         let vary = args.vary.iter().flatten().cloned().collect();
         Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
-    if args.resume && !args.vary.is_empty() {
-        bail!("--vary comes from the checkpoint when resuming; leave it out");
-    }
     if !args.resume {
         let commit = std::process::Command::new("git")
             .args(["rev-parse", "HEAD"])

@@ -45,7 +45,7 @@ impl Learner {
     }
 
     /// Forward, `loss_grad` fills the gradient at the outputs, backward, Adam.
-    fn step(&mut self, obs: &[f32], batch: usize, loss_grad: impl Fn(&[f32], &mut [f32])) {
+    fn step(&mut self, obs: &[f32], batch: usize, mut loss_grad: impl FnMut(&[f32], &mut [f32])) {
         self.net.forward(obs, batch, &mut self.ws);
         self.out.resize(batch * self.net.out, 0.0);
         self.d.resize(batch * self.net.out, 0.0);
@@ -69,8 +69,8 @@ fn rust_ms_per_step(batch: usize, ppo: bool) -> f64 {
     let returns: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
     let mut policy = Learner::new(ACTIONS, 1);
     let mut value = Learner::new(1, 2);
-    let surrogate = |logits: &[f32], d: &mut [f32]| {
-        let mut p = vec![0.0; logits.len()];
+    let mut p = vec![0.0; batch * ACTIONS];
+    let mut surrogate = |logits: &[f32], d: &mut [f32]| {
         softmax(logits, ACTIONS, &mut p);
         // Unclipped surrogate gradient at the logits: -A (onehot - p) / B.
         for j in 0..batch {
@@ -88,11 +88,11 @@ fn rust_ms_per_step(batch: usize, ppo: bool) -> f64 {
     let mut step = || {
         if ppo {
             rayon::join(
-                || policy.step(&obs, batch, surrogate),
+                || policy.step(&obs, batch, &mut surrogate),
                 || value.step(&obs, batch, squared_error),
             );
         } else {
-            policy.step(&obs, batch, surrogate);
+            policy.step(&obs, batch, &mut surrogate);
         }
     };
     for _ in 0..20 {

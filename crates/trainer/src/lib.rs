@@ -325,15 +325,20 @@ impl Trainer {
             })
             .collect();
         stats.mission = self.sim.config().clone();
-        let metrics = self.sim.reset();
+        // Across ranges the next update gets a simulator of its own draw; on one mission the
+        // same simulator goes on with the next seeds.
+        let metrics = if self.vary.is_empty() {
+            self.sim.reset()
+        } else {
+            let finished = self.sim.missions().iter().map(|m| m.metrics()).collect();
+            self.sim = self.episodes_sim(self.episodes_done + envs as u64);
+            finished
+        };
         let k = metrics.len() as f64;
         stats.eta = metrics.iter().map(|x| x.eta).sum::<f64>() / k;
         stats.sigma = metrics.iter().map(|x| x.sigma).sum::<f64>() / k;
         stats.beta = metrics.iter().map(|x| x.beta).sum::<f64>() / k;
         self.episodes_done += envs as u64;
-        if !self.vary.is_empty() {
-            self.sim = self.episodes_sim(self.episodes_done);
-        }
         stats.episodes = self.episodes_done;
         stats.transitions_per_s = n as f64 / collected.max(1e-9);
         let grads = n as f64 * f64::from(self.ppo.epochs_policy + self.ppo.epochs_value);
