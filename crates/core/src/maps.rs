@@ -820,35 +820,12 @@ impl Knowledge {
             4 * plane,
             "observation buffer must hold 4 x crop x crop"
         );
-        let (o1, rest) = out.split_at_mut(plane);
-        let (o2, rest) = rest.split_at_mut(plane);
-        let (o3, o4) = rest.split_at_mut(plane);
-        o3.fill(0.0);
-        o4.fill(0.0);
         let grid = self.cells.grid();
         let half = c / 2;
         let inv_t = if t == 0 { 0.0 } else { 1.0 / t as f32 };
-        let raw = self.cells.raw();
-        let y0 = centre.y - half;
-        let lo = (-y0).clamp(0, c) as usize;
-        let hi = (grid.width - y0).clamp(0, c) as usize;
-        for k in 0..c {
-            let x = centre.x + k - half;
-            let row = (k * c) as usize..((k + 1) * c) as usize;
-            let (r1, r2) = (&mut o1[row.clone()], &mut o2[row]);
-            if x < 0 || x >= grid.length || lo >= hi {
-                r1.fill(1.0);
-                r2.fill(1.0);
-                continue;
-            }
-            r1[..lo].fill(1.0);
-            r1[lo..hi].fill(0.0);
-            r1[hi..].fill(1.0);
-            r2[..lo].fill(1.0);
-            r2[hi..].fill(1.0);
-            let src = x as usize * grid.width as usize + (y0 + lo as i32) as usize;
-            stamps_to_fractions(&raw[src..src + (hi - lo)], inv_t, &mut r2[lo..hi]);
-        }
+        crop_cells(self.cells.raw(), grid, centre, c, inv_t, out);
+        let (o1, rest) = out.split_at_mut(plane);
+        let (o3, o4) = rest[plane..].split_at_mut(plane);
         o1[(half * c + half) as usize] = 1.0;
         let index = |cell: Cell| {
             let (k, l) = (cell.x - centre.x + half, cell.y - centre.y + half);
@@ -869,21 +846,67 @@ impl Knowledge {
     }
 }
 
+/// Planes 1 and 2 of the crop of side `c` around `centre` (without the own-position mark):
+/// 1 off the grid, else 0 in plane 1 and the cell's recency fraction in plane 2; planes 3 and
+/// 4 zeroed. Compiled for each SIMD instruction set and picked at run time; every lane
+/// computes the same as the scalar code, so the crop is the same on every machine.
+#[multiversion::multiversion(targets = "simd")]
+fn crop_cells(raw: &[u16], grid: Grid, centre: Cell, c: i32, inv_t: f32, out: &mut [f32]) {
+    let plane = (c * c) as usize;
+    let (o1, rest) = out.split_at_mut(plane);
+    let (o2, rest) = rest.split_at_mut(plane);
+    rest.fill(0.0);
+    let half = c / 2;
+    let y0 = centre.y - half;
+    let lo = (-y0).clamp(0, c) as usize;
+    let hi = (grid.width - y0).clamp(0, c) as usize;
+    o1.fill(0.0);
+    for ((k, r1), r2) in (0..c)
+        .zip(o1.chunks_exact_mut(c as usize))
+        .zip(o2.chunks_exact_mut(c as usize))
+    {
+        let x = centre.x + k - half;
+        if x < 0 || x >= grid.length || lo >= hi {
+            r1.fill(1.0);
+            r2.fill(1.0);
+            continue;
+        }
+        if lo > 0 {
+            r1[..lo].fill(1.0);
+            r2[..lo].fill(1.0);
+        }
+        if hi < r1.len() {
+            r1[hi..].fill(1.0);
+            r2[hi..].fill(1.0);
+        }
+        let src = x as usize * grid.width as usize + (y0 + lo as i32) as usize;
+        stamps_to_fractions(&raw[src..src + (hi - lo)], inv_t, &mut r2[lo..hi]);
+    }
+}
+
 /// `out[i] = (raw[i] - 1) / t` (0 for never-observed cells), eight lanes at a time.
-#[inline]
+#[inline(always)]
 fn stamps_to_fractions(raw: &[u16], inv_t: f32, out: &mut [f32]) {
-    let mut o = out.chunks_exact_mut(8);
-    let mut r = raw.chunks_exact(8);
-    for (o, r) in (&mut o).zip(&mut r) {
+    #[inline(always)]
+    fn lanes(r: &[u16], inv_t: f32, o: &mut [f32]) {
         let r: &[u16; 8] = r.try_into().expect("8 lanes");
         let o: &mut [f32; 8] = o.try_into().expect("8 lanes");
         for i in 0..8 {
             o[i] = f32::from(r[i].saturating_sub(1)) * inv_t;
         }
     }
-    for (o, &r) in o.into_remainder().iter_mut().zip(r.remainder()) {
-        *o = f32::from(r.saturating_sub(1)) * inv_t;
+    let n = raw.len();
+    if n < 8 {
+        for (o, &r) in out.iter_mut().zip(raw) {
+            *o = f32::from(r.saturating_sub(1)) * inv_t;
+        }
+        return;
     }
+    for (o, r) in out.chunks_exact_mut(8).zip(raw.chunks_exact(8)) {
+        lanes(r, inv_t, o);
+    }
+    // The last 8 again (overlapping the chunks): the same values, no scalar tail.
+    lanes(&raw[n - 8..], inv_t, &mut out[n - 8..n]);
 }
 
 /// What the observation crop needs besides the maps.

@@ -52,7 +52,8 @@ impl Learner {
         self.out.copy_from_slice(self.ws.output());
         loss_grad(&self.out, &mut self.d);
         self.grad.fill_zero();
-        self.net.backward(&self.d, &mut self.ws, &mut self.grad);
+        self.net
+            .backward(obs, &self.d, &mut self.ws, &mut self.grad);
         self.adam.step(&mut self.net, &self.grad);
     }
 }

@@ -15,7 +15,7 @@ fn main() {
         for _ in 0..iters {
             net2.forward(&obs, batch, &mut ws);
             g.fill_zero();
-            net2.backward(&d, &mut ws, &mut g);
+            net2.backward(&obs, &d, &mut ws, &mut g);
             adam.step(&mut net2, &g);
         }
         let dt = t.elapsed().as_secs_f64() / iters as f64;

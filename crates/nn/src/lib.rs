@@ -1,5 +1,6 @@
-//! The paper's network (docs/model.md §5) on the CPU: forward, backward and Adam, over
-//! `matrixmultiply`'s SGEMM kernels.
+//! The paper's network (docs/model.md §5) on the CPU: forward, backward and Adam. The linear
+//! layers run on `matrixmultiply`'s SGEMM kernels; the small convolution and Adam are direct
+//! loops, compiled for each SIMD instruction set and picked at run time (`multiversion`).
 //!
 //! `Conv2d(4->4, 2x2, stride 1) + ReLU -> flatten 1600 -> Linear 200 + ReLU -> Linear 200 +
 //! ReLU -> Linear out`. The policy uses `out = 9` (softmax applied by the caller, or inside the
@@ -162,8 +163,7 @@ impl Net {
             "obs must hold batch x 4 x 21 x 21"
         );
         ws.resize(batch, self.out);
-        im2col(obs, batch, &mut ws.patches);
-        conv_relu(&self.conv_w, &self.conv_b, &ws.patches, batch, &mut ws.conv);
+        conv_relu(&self.conv_w, &self.conv_b, obs, batch, &mut ws.conv);
         linear(
             &ws.conv,
             batch,
@@ -196,9 +196,15 @@ impl Net {
     }
 
     /// Adds to `grad` the gradient of the loss whose derivative with respect to the outputs
-    /// of the last [`Self::forward`] (whose activations `ws` holds) is `d_out` (`batch * out`).
-    pub fn backward(&self, d_out: &[f32], ws: &mut Workspace, grad: &mut Net) {
+    /// of the last [`Self::forward`] (whose input was `obs` and whose activations `ws` holds)
+    /// is `d_out` (`batch * out`).
+    pub fn backward(&self, obs: &[f32], d_out: &[f32], ws: &mut Workspace, grad: &mut Net) {
         let batch = ws.batch;
+        assert_eq!(
+            obs.len(),
+            batch * IN_LEN,
+            "obs must be the last forward's input"
+        );
         assert_eq!(d_out.len(), batch * self.out);
         // fc3
         linear_backward(
@@ -237,13 +243,7 @@ impl Net {
             Some(&mut ws.d_conv),
         );
         relu_backward(&ws.conv, &mut ws.d_conv);
-        conv_backward(
-            &ws.patches,
-            &ws.d_conv,
-            batch,
-            &mut grad.conv_w,
-            &mut grad.conv_b,
-        );
+        conv_backward(obs, &ws.d_conv, batch, &mut grad.conv_w, &mut grad.conv_b);
     }
 }
 
@@ -251,7 +251,6 @@ impl Net {
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     batch: usize,
-    patches: Vec<f32>,
     conv: Vec<f32>,
     h1: Vec<f32>,
     h2: Vec<f32>,
@@ -264,7 +263,6 @@ pub struct Workspace {
 impl Workspace {
     fn resize(&mut self, batch: usize, out: usize) {
         self.batch = batch;
-        self.patches.resize(batch * PATCH_ROWS * POSITIONS, 0.0);
         self.conv.resize(batch * FLAT, 0.0);
         self.h1.resize(batch * HIDDEN, 0.0);
         self.h2.resize(batch * HIDDEN, 0.0);
@@ -280,97 +278,143 @@ impl Workspace {
     }
 }
 
-/// Rows of one sample's patch matrix: row `(ic, kh, kw)` holds, for every output position
-/// `(h, w)`, the input value the kernel tap `(kh, kw)` of channel `ic` sees there.
-const PATCH_ROWS: usize = IN_CHANNELS * KERNEL * KERNEL;
-/// Output positions per channel.
-const POSITIONS: usize = CONV_SIDE * CONV_SIDE;
+/// Output positions of one channel in the layout the convolution computes in: row `h` and
+/// column `w` at `h * IN_SIDE + w`, so that every kernel tap reads the input plane at one
+/// fixed offset. Column `CONV_SIDE` of each row is padding (dropped, or given a zero gradient).
+const WIDE: usize = CONV_SIDE * IN_SIDE;
+/// Lanes of the convolution's accumulators: a fixed width, so the results are the same on
+/// every instruction set (no reduction order depends on the vector width).
+const LANES: usize = 16;
+/// Full lane chunks of `WIDE`; the rest (`WIDE % LANES` positions, the last of them padding) is
+/// done one by one.
+const CHUNKS: usize = WIDE / LANES;
+/// Kernel taps per output channel.
+const TAPS: usize = IN_CHANNELS * KERNEL * KERNEL;
 
-/// Lays out every sample's `[PATCH_ROWS, POSITIONS]` patch matrix (im2col, transposed) so that
-/// the convolution is one small matrix product per sample.
-fn im2col(obs: &[f32], batch: usize, patches: &mut [f32]) {
-    for (x, p) in obs
+/// Input offset of tap `(ic, kh, kw)` (index `(ic * KERNEL + kh) * KERNEL + kw`) from an
+/// output position in the `WIDE` layout.
+const fn tap_offset(tap: usize) -> usize {
+    let (ic, kh, kw) = (tap / (KERNEL * KERNEL), tap / KERNEL % KERNEL, tap % KERNEL);
+    ic * IN_SIDE * IN_SIDE + kh * IN_SIDE + kw
+}
+
+/// `y_b = relu(conv(x_b, W) + b)` per sample, in NCHW order, computed directly (16 lanes of
+/// output positions at a time, every tap's input loaded once for all output channels).
+#[multiversion::multiversion(targets = "simd")]
+fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
+    assert!(w.len() == CONV_CHANNELS * TAPS && b.len() == CONV_CHANNELS);
+    let mut wide = [[0.0f32; WIDE]; CONV_CHANNELS];
+    for (x, y) in obs
         .chunks_exact(IN_LEN)
-        .zip(patches.chunks_exact_mut(PATCH_ROWS * POSITIONS))
+        .zip(out.chunks_exact_mut(FLAT))
         .take(batch)
     {
-        for ic in 0..IN_CHANNELS {
-            for kh in 0..KERNEL {
-                for kw in 0..KERNEL {
-                    let row = (ic * KERNEL + kh) * KERNEL + kw;
-                    let dst = &mut p[row * POSITIONS..(row + 1) * POSITIONS];
-                    for h in 0..CONV_SIDE {
-                        let src = ic * IN_SIDE * IN_SIDE + (h + kh) * IN_SIDE + kw;
-                        dst[h * CONV_SIDE..(h + 1) * CONV_SIDE]
-                            .copy_from_slice(&x[src..src + CONV_SIDE]);
+        for q in (0..CHUNKS).map(|c| c * LANES) {
+            let mut acc = [[0.0f32; LANES]; CONV_CHANNELS];
+            for (a, &bias) in acc.iter_mut().zip(b) {
+                *a = [bias; LANES];
+            }
+            for tap in 0..TAPS {
+                let off = tap_offset(tap) + q;
+                let xs: &[f32; LANES] = x[off..off + LANES].try_into().expect("16 lanes");
+                for (oc, a) in acc.iter_mut().enumerate() {
+                    let wv = w[oc * TAPS + tap];
+                    for (a, &xv) in a.iter_mut().zip(xs) {
+                        *a += wv * xv;
                     }
+                }
+            }
+            for (plane, a) in wide.iter_mut().zip(&acc) {
+                plane[q..q + LANES].copy_from_slice(a);
+            }
+        }
+        // The last real positions (the row's padding column, at WIDE - 1, is never read).
+        for q in CHUNKS * LANES..WIDE - 1 {
+            for (oc, plane) in wide.iter_mut().enumerate() {
+                let mut a = b[oc];
+                for tap in 0..TAPS {
+                    a += w[oc * TAPS + tap] * x[tap_offset(tap) + q];
+                }
+                plane[q] = a;
+            }
+        }
+        for (plane, y) in wide.iter().zip(y.chunks_exact_mut(CONV_SIDE * CONV_SIDE)) {
+            for (src, dst) in plane
+                .chunks_exact(IN_SIDE)
+                .zip(y.chunks_exact_mut(CONV_SIDE))
+            {
+                for (d, &s) in dst.iter_mut().zip(src) {
+                    *d = s.max(0.0);
                 }
             }
         }
     }
 }
 
-/// `y_b = relu(W [4, 16] . P_b [16, 400] + b)` per sample, in NCHW order.
-fn conv_relu(w: &[f32], b: &[f32], patches: &[f32], batch: usize, out: &mut [f32]) {
-    for (p, y) in patches
-        .chunks_exact(PATCH_ROWS * POSITIONS)
-        .zip(out.chunks_exact_mut(FLAT))
-        .take(batch)
-    {
-        for (oc, plane) in y.chunks_exact_mut(POSITIONS).enumerate() {
-            plane.fill(b[oc]);
-        }
-        // SAFETY: w is 4 x 16, p is 16 x 400 and y is 4 x 400, all row-major.
-        unsafe {
-            matrixmultiply::sgemm(
-                CONV_CHANNELS,
-                PATCH_ROWS,
-                POSITIONS,
-                1.0,
-                w.as_ptr(),
-                PATCH_ROWS as isize,
-                1,
-                p.as_ptr(),
-                POSITIONS as isize,
-                1,
-                1.0,
-                y.as_mut_ptr(),
-                POSITIONS as isize,
-                1,
-            );
-        }
-        relu(y);
-    }
-}
-
-/// `d_W += sum_b dY_b [4, 400] . P_b^T [400, 16]`, `d_b += sum over positions`.
-fn conv_backward(patches: &[f32], d_y: &[f32], batch: usize, d_w: &mut [f32], d_b: &mut [f32]) {
-    for (p, dy) in patches
-        .chunks_exact(PATCH_ROWS * POSITIONS)
+/// `d_W += sum_b sum_positions dY_b x_b(shifted by the tap)`, `d_b += sum of dY`, computed
+/// directly in 16 lanes per (channel, tap), summed in a fixed order.
+#[multiversion::multiversion(targets = "simd")]
+fn conv_backward(obs: &[f32], d_y: &[f32], batch: usize, d_w: &mut [f32], d_b: &mut [f32]) {
+    assert!(d_w.len() == CONV_CHANNELS * TAPS && d_b.len() == CONV_CHANNELS);
+    let mut wide = [[0.0f32; WIDE]; CONV_CHANNELS];
+    let mut acc = [[[0.0f32; LANES]; TAPS]; CONV_CHANNELS];
+    let mut bias = [[0.0f32; LANES]; CONV_CHANNELS];
+    let mut tail = [[0.0f32; TAPS]; CONV_CHANNELS];
+    let mut tail_bias = [0.0f32; CONV_CHANNELS];
+    for (x, dy) in obs
+        .chunks_exact(IN_LEN)
         .zip(d_y.chunks_exact(FLAT))
         .take(batch)
     {
-        for (db, plane) in d_b.iter_mut().zip(dy.chunks_exact(POSITIONS)) {
-            *db += plane.iter().sum::<f32>();
+        // dY in the WIDE layout; the padding columns stay 0.
+        for (plane, dy) in wide.iter_mut().zip(dy.chunks_exact(CONV_SIDE * CONV_SIDE)) {
+            for (dst, src) in plane
+                .chunks_exact_mut(IN_SIDE)
+                .zip(dy.chunks_exact(CONV_SIDE))
+            {
+                dst[..CONV_SIDE].copy_from_slice(src);
+            }
         }
-        // SAFETY: dy is 4 x 400, p is 16 x 400 (read transposed) and d_w is 4 x 16.
-        unsafe {
-            matrixmultiply::sgemm(
-                CONV_CHANNELS,
-                POSITIONS,
-                PATCH_ROWS,
-                1.0,
-                dy.as_ptr(),
-                POSITIONS as isize,
-                1,
-                p.as_ptr(),
-                1,
-                POSITIONS as isize,
-                1.0,
-                d_w.as_mut_ptr(),
-                PATCH_ROWS as isize,
-                1,
-            );
+        for (oc, plane) in wide.iter().enumerate() {
+            let mut a = bias[oc];
+            for q in (0..CHUNKS).map(|c| c * LANES) {
+                for (a, &g) in a.iter_mut().zip(&plane[q..q + LANES]) {
+                    *a += g;
+                }
+            }
+            bias[oc] = a;
+        }
+        for tap in 0..TAPS {
+            let off = tap_offset(tap);
+            let mut a = [[0.0f32; LANES]; CONV_CHANNELS];
+            for (a, acc) in a.iter_mut().zip(&acc) {
+                *a = acc[tap];
+            }
+            for q in (0..CHUNKS).map(|c| c * LANES) {
+                let xs: &[f32; LANES] = x[off + q..off + q + LANES].try_into().expect("16 lanes");
+                for (a, plane) in a.iter_mut().zip(&wide) {
+                    for ((a, &g), &xv) in a.iter_mut().zip(&plane[q..q + LANES]).zip(xs) {
+                        *a += g * xv;
+                    }
+                }
+            }
+            for (a, acc) in a.iter().zip(acc.iter_mut()) {
+                acc[tap] = *a;
+            }
+        }
+        for q in CHUNKS * LANES..WIDE - 1 {
+            for (oc, plane) in wide.iter().enumerate() {
+                tail_bias[oc] += plane[q];
+                for tap in 0..TAPS {
+                    tail[oc][tap] += plane[q] * x[tap_offset(tap) + q];
+                }
+            }
+        }
+    }
+    for oc in 0..CONV_CHANNELS {
+        d_b[oc] += bias[oc].iter().sum::<f32>() + tail_bias[oc];
+        for tap in 0..TAPS {
+            d_w[oc * TAPS + tap] += acc[oc][tap].iter().sum::<f32>() + tail[oc][tap];
         }
     }
 }
@@ -566,14 +610,22 @@ impl Adam {
             .zip(self.m.tensors_mut())
             .zip(self.v.tensors_mut())
         {
-            for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-                // Moments of parameters whose gradient stays 0 (dead ReLU units) decay towards
-                // subnormal floats, which are ~100x slower on x86: flush them to zero.
-                *m = flush(b1 * *m + (1.0 - b1) * g);
-                *v = flush(b2 * *v + (1.0 - b2) * g * g);
-                *p -= step * *m / (v.sqrt() / c2_sqrt + self.eps);
-            }
+            adam_update(p, g, m, v, [b1, b2, step, c2_sqrt, self.eps]);
         }
+    }
+}
+
+/// Adam's update of one tensor `p` with gradient `g` and moments `m`, `v`; `k` is `[beta1,
+/// beta2, lr / (1 - beta1^t), sqrt(1 - beta2^t), eps]`.
+#[multiversion::multiversion(targets = "simd")]
+fn adam_update(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: [f32; 5]) {
+    let [b1, b2, step, c2_sqrt, eps] = k;
+    for (((p, &g), m), v) in p.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        // Moments of parameters whose gradient stays 0 (dead ReLU units) decay towards
+        // subnormal floats, which are ~100x slower on x86: flush them to zero.
+        *m = flush(b1 * *m + (1.0 - b1) * g);
+        *v = flush(b2 * *v + (1.0 - b2) * g * g);
+        *p -= step * *m / (v.sqrt() / c2_sqrt + eps);
     }
 }
 
@@ -613,7 +665,7 @@ mod tests {
             let mut ws = Workspace::default();
             net.forward(&obs, batch, &mut ws);
             let mut grad = Net::zeros(out);
-            net.backward(&coef, &mut ws, &mut grad);
+            net.backward(&obs, &coef, &mut ws, &mut grad);
             // Probe a few parameters of every tensor.
             for ti in 0..8 {
                 let len = net.tensors()[ti].len();
@@ -634,6 +686,67 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    /// The convolution and its gradient against their definitions, at every weight and output.
+    #[test]
+    fn convolution_matches_its_definition() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let batch = 5;
+        let obs: Vec<f32> = (0..batch * IN_LEN)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let w: Vec<f32> = (0..CONV_CHANNELS * TAPS)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let b: Vec<f32> = (0..CONV_CHANNELS)
+            .map(|_| rng.random_range(-0.5..0.5))
+            .collect();
+        let d_y: Vec<f32> = (0..batch * FLAT)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        let mut y = vec![0.0; batch * FLAT];
+        conv_relu(&w, &b, &obs, batch, &mut y);
+        let (mut d_w, mut d_b) = (vec![0.5; w.len()], vec![0.5; b.len()]);
+        conv_backward(&obs, &d_y, batch, &mut d_w, &mut d_b);
+        let (mut ref_w, mut ref_b) = (vec![0.5f64; w.len()], vec![0.5f64; b.len()]);
+        for s in 0..batch {
+            let x = |ic: usize, h: usize, c: usize| {
+                f64::from(obs[s * IN_LEN + (ic * IN_SIDE + h) * IN_SIDE + c])
+            };
+            for oc in 0..CONV_CHANNELS {
+                for h in 0..CONV_SIDE {
+                    for c in 0..CONV_SIDE {
+                        let mut v = f64::from(b[oc]);
+                        for ic in 0..IN_CHANNELS {
+                            for kh in 0..KERNEL {
+                                for kw in 0..KERNEL {
+                                    let tap = (ic * KERNEL + kh) * KERNEL + kw;
+                                    v += f64::from(w[oc * TAPS + tap]) * x(ic, h + kh, c + kw);
+                                    let g = f64::from(
+                                        d_y[s * FLAT + (oc * CONV_SIDE + h) * CONV_SIDE + c],
+                                    );
+                                    ref_w[oc * TAPS + tap] += g * x(ic, h + kh, c + kw);
+                                }
+                            }
+                        }
+                        ref_b[oc] +=
+                            f64::from(d_y[s * FLAT + (oc * CONV_SIDE + h) * CONV_SIDE + c]);
+                        let got = f64::from(y[s * FLAT + (oc * CONV_SIDE + h) * CONV_SIDE + c]);
+                        assert!(
+                            (got - v.max(0.0)).abs() < 1e-5,
+                            "y[{s},{oc},{h},{c}]: {got} vs {v}"
+                        );
+                    }
+                }
+            }
+        }
+        for (i, (&g, &r)) in d_w.iter().zip(&ref_w).enumerate() {
+            assert!((f64::from(g) - r).abs() < 1e-3, "d_w[{i}]: {g} vs {r}");
+        }
+        for (i, (&g, &r)) in d_b.iter().zip(&ref_b).enumerate() {
+            assert!((f64::from(g) - r).abs() < 1e-3, "d_b[{i}]: {g} vs {r}");
         }
     }
 

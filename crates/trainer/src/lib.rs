@@ -602,7 +602,7 @@ impl Learner {
             s.entropy += f64::from(o.entropy);
         }
         grad.fill_zero();
-        net.backward(&self.d_out, &mut self.ws, grad);
+        net.backward(&self.obs, &self.d_out, &mut self.ws, grad);
         opt.step(net, grad);
         let nf = n as f64;
         PolicyStep {
@@ -633,7 +633,7 @@ impl Learner {
             self.d_out[j] = 2.0 * err / n as f32;
         }
         grad.fill_zero();
-        net.backward(&self.d_out, &mut self.ws, grad);
+        net.backward(&self.obs, &self.d_out, &mut self.ws, grad);
         opt.step(net, grad);
         loss / n as f64
     }
