@@ -1,5 +1,5 @@
 //! The paper's network (docs/model.md §5) on the CPU: forward, backward and Adam. The linear
-//! layers run on `matrixmultiply`'s SGEMM kernels; the small convolution and Adam are direct
+//! layers run on the `gemm` crate's SGEMM kernels; the small convolution and Adam are direct
 //! loops, compiled for each SIMD instruction set and picked at run time (`multiversion`).
 //!
 //! `Conv2d(4->4, 2x2, stride 1) + ReLU -> flatten 1600 -> Linear 200 + ReLU -> Linear 200 +
@@ -432,6 +432,71 @@ fn relu_backward(activation: &[f32], grad: &mut [f32]) {
     }
 }
 
+/// A row- or column-major view of an `rows x cols` matrix inside a slice: element `(r, c)` at
+/// `r * row_stride + c * col_stride`.
+#[derive(Clone, Copy)]
+struct Layout {
+    rows: usize,
+    cols: usize,
+    row_stride: usize,
+    col_stride: usize,
+}
+
+impl Layout {
+    /// Row-major (`cols` contiguous) when `transposed` is false; the transpose of a row-major
+    /// `cols x rows` matrix otherwise.
+    fn new(rows: usize, cols: usize, transposed: bool) -> Self {
+        let (row_stride, col_stride) = if transposed { (1, rows) } else { (cols, 1) };
+        Self {
+            rows,
+            cols,
+            row_stride,
+            col_stride,
+        }
+    }
+
+    /// Whether every element lies inside a slice of `len` floats.
+    fn fits(&self, len: usize) -> bool {
+        self.rows == 0
+            || self.cols == 0
+            || (self.rows - 1) * self.row_stride + (self.cols - 1) * self.col_stride < len
+    }
+}
+
+/// `c = a b`, or `c += a b` when `accumulate`, on the `gemm` crate's kernels (AVX-512 where
+/// the CPU has it), single-threaded: the trainer runs one net per core.
+fn sgemm(a: (&[f32], Layout), b: (&[f32], Layout), c: (&mut [f32], Layout), accumulate: bool) {
+    let ((a, la), (b, lb), (c, lc)) = (a, b, c);
+    assert!(la.cols == lb.rows && lc.rows == la.rows && lc.cols == lb.cols);
+    assert!(la.fits(a.len()) && lb.fits(b.len()) && lc.fits(c.len()));
+    let s = |x: usize| x as isize;
+    // SAFETY: the asserts above keep every element the strides address inside its slice, and
+    // `c` is borrowed mutably, so it overlaps neither input.
+    unsafe {
+        gemm::gemm(
+            lc.rows,
+            lc.cols,
+            la.cols,
+            c.as_mut_ptr(),
+            s(lc.col_stride),
+            s(lc.row_stride),
+            accumulate,
+            a.as_ptr(),
+            s(la.col_stride),
+            s(la.row_stride),
+            b.as_ptr(),
+            s(lb.col_stride),
+            s(lb.row_stride),
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
 /// `y[b, o] = sum_i x[b, i] w[o, i] + bias[o]`.
 fn linear(
     x: &[f32],
@@ -445,26 +510,12 @@ fn linear(
     for row in y.chunks_exact_mut(n_out) {
         row.copy_from_slice(bias);
     }
-    // SAFETY: the slices hold batch x n_in, n_out x n_in and batch x n_out floats, which is
-    // exactly what the strides below address.
-    unsafe {
-        matrixmultiply::sgemm(
-            batch,
-            n_in,
-            n_out,
-            1.0,
-            x.as_ptr(),
-            n_in as isize,
-            1,
-            w.as_ptr(),
-            1,
-            n_in as isize,
-            1.0,
-            y.as_mut_ptr(),
-            n_out as isize,
-            1,
-        );
-    }
+    sgemm(
+        (x, Layout::new(batch, n_in, false)),
+        (w, Layout::new(n_in, n_out, true)),
+        (y, Layout::new(batch, n_out, false)),
+        true,
+    );
 }
 
 /// Accumulates `d_w += d_y^T x`, `d_b += sum_b d_y`, and writes `d_x = d_y w` if asked.
@@ -480,50 +531,24 @@ fn linear_backward(
     d_b: &mut [f32],
     d_x: Option<&mut Vec<f32>>,
 ) {
-    assert!(d_y.len() >= batch * n_out && x.len() >= batch * n_in);
-    assert!(w.len() == n_out * n_in && d_w.len() == n_out * n_in);
     for row in d_y.chunks_exact(n_out).take(batch) {
         for (b, g) in d_b.iter_mut().zip(row) {
             *b += g;
         }
     }
-    // SAFETY: shapes asserted above; d_w is n_out x n_in, d_x is batch x n_in.
-    unsafe {
-        matrixmultiply::sgemm(
-            n_out,
-            batch,
-            n_in,
-            1.0,
-            d_y.as_ptr(),
-            1,
-            n_out as isize,
-            x.as_ptr(),
-            n_in as isize,
-            1,
-            1.0,
-            d_w.as_mut_ptr(),
-            n_in as isize,
-            1,
+    sgemm(
+        (d_y, Layout::new(n_out, batch, true)),
+        (x, Layout::new(batch, n_in, false)),
+        (d_w, Layout::new(n_out, n_in, false)),
+        true,
+    );
+    if let Some(d_x) = d_x {
+        sgemm(
+            (d_y, Layout::new(batch, n_out, false)),
+            (w, Layout::new(n_out, n_in, false)),
+            (d_x, Layout::new(batch, n_in, false)),
+            false,
         );
-        if let Some(d_x) = d_x {
-            assert!(d_x.len() >= batch * n_in);
-            matrixmultiply::sgemm(
-                batch,
-                n_out,
-                n_in,
-                1.0,
-                d_y.as_ptr(),
-                n_out as isize,
-                1,
-                w.as_ptr(),
-                n_in as isize,
-                1,
-                0.0,
-                d_x.as_mut_ptr(),
-                n_in as isize,
-                1,
-            );
-        }
     }
 }
 
@@ -747,6 +772,63 @@ mod tests {
         }
         for (i, (&g, &r)) in d_b.iter().zip(&ref_b).enumerate() {
             assert!((f64::from(g) - r).abs() < 1e-3, "d_b[{i}]: {g} vs {r}");
+        }
+    }
+
+    #[test]
+    fn linear_layers_match_their_definition() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (batch, n_in, n_out) = (7, 37, 5);
+        let mut random =
+            |n: usize| -> Vec<f32> { (0..n).map(|_| rng.random_range(-1.0..1.0)).collect() };
+        let (x, w, bias, d_y) = (
+            random(batch * n_in),
+            random(n_out * n_in),
+            random(n_out),
+            random(batch * n_out),
+        );
+        let mut y = vec![9.0; batch * n_out];
+        linear(&x, batch, n_in, &w, &bias, n_out, &mut y);
+        // The gradients accumulate onto what is there; d_x is overwritten.
+        let (mut d_w, mut d_b, mut d_x) =
+            (vec![0.25; w.len()], vec![0.5; n_out], vec![3.0; x.len()]);
+        linear_backward(
+            &d_y,
+            &x,
+            batch,
+            n_in,
+            n_out,
+            &w,
+            &mut d_w,
+            &mut d_b,
+            Some(&mut d_x),
+        );
+        let close = |a: f32, b: f64, what: &str| {
+            assert!((f64::from(a) - b).abs() < 1e-4, "{what}: {a} against {b}");
+        };
+        for s in 0..batch {
+            for o in 0..n_out {
+                let v: f64 = (0..n_in)
+                    .map(|i| f64::from(x[s * n_in + i]) * f64::from(w[o * n_in + i]))
+                    .sum();
+                close(y[s * n_out + o], v + f64::from(bias[o]), "y");
+            }
+            for i in 0..n_in {
+                let v: f64 = (0..n_out)
+                    .map(|o| f64::from(d_y[s * n_out + o]) * f64::from(w[o * n_in + i]))
+                    .sum();
+                close(d_x[s * n_in + i], v, "d_x");
+            }
+        }
+        for o in 0..n_out {
+            for i in 0..n_in {
+                let v: f64 = (0..batch)
+                    .map(|s| f64::from(d_y[s * n_out + o]) * f64::from(x[s * n_in + i]))
+                    .sum();
+                close(d_w[o * n_in + i], 0.25 + v, "d_w");
+            }
+            let v: f64 = (0..batch).map(|s| f64::from(d_y[s * n_out + o])).sum();
+            close(d_b[o], 0.5 + v, "d_b");
         }
     }
 

@@ -500,18 +500,19 @@ fn gae(
 }
 
 /// One sample's share of the policy loss.
-struct Surrogate {
+#[derive(Clone, Copy, Debug)]
+pub struct Surrogate {
     /// `-min(r A, clip(r) A) - c H`.
-    loss: f32,
+    pub loss: f32,
     /// pi(a|o) / pi_old(a|o).
-    ratio: f32,
+    pub ratio: f32,
     /// H(pi(.|o)).
-    entropy: f32,
+    pub entropy: f32,
 }
 
 /// The clipped surrogate of one sample, `-min(r A, clip(r, 1-e, 1+e) A) - c H`, and its
 /// gradient with respect to the logits (written into `d_logits`), from the softmax `p`.
-fn surrogate(
+pub fn surrogate(
     p: &[f32],
     action: usize,
     advantage: f32,

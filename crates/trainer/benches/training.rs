@@ -1,19 +1,23 @@
 //! Training throughput of the paper's networks beside the PyTorch CPU reference
 //! (`bench/pytorch_train_step.py`), run from the same process: samples/s of
 //!
-//! - one policy-net step (forward, the surrogate's gradient at the logits, backward, Adam), and
+//! - one policy-net step (forward, the clipped surrogate's gradient at the logits, backward,
+//!   Adam), and
 //! - one PPO update of a minibatch as `argus_trainer` makes it: the policy step and the value
 //!   net's step, here side by side on the two cores (`rayon::join`), there one after the other
 //!   with PyTorch's own threads,
 //!
-//! at minibatch 64 and 1024. Every figure is the median of `RUNS` timed runs; each PyTorch run is
-//! its own process, and every PyTorch configuration is tried (1 or 2 threads; Adam foreach,
-//! fused or plain; eager or `torch.jit.trace`), the best one reported.
+//! at minibatch 64 and 1024, on the same kind of fixed minibatch (observations uniform in
+//! [0, 1), actions uniform, advantages and returns standard normal, old log-probabilities
+//! ln(1/9), clip 0.1, no entropy term). Every figure is the median of `RUNS` timed runs; each
+//! PyTorch run is its own process, and every PyTorch configuration is tried (1 or 2 threads;
+//! Adam foreach, fused or plain; eager or `torch.jit.trace`), the best one reported.
 //!
-//! `cargo bench -p argus_nn --bench training` (PyTorch from `ARGUS_TORCH_PYTHON`, default
+//! `cargo bench -p argus_trainer --bench training` (PyTorch from `ARGUS_TORCH_PYTHON`, default
 //! `.venv-bench/bin/python`; `pip install torch` there first).
 
 use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
+use argus_trainer::surrogate;
 use rand::{Rng, SeedableRng};
 use std::process::Command;
 use std::time::Instant;
@@ -66,18 +70,32 @@ fn rust_ms_per_step(batch: usize, ppo: bool) -> f64 {
         .map(|_| rng.random_range(0.0..1.0))
         .collect();
     let actions: Vec<usize> = (0..batch).map(|_| rng.random_range(0..ACTIONS)).collect();
-    let adv: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let returns: Vec<f32> = (0..batch).map(|_| rng.random_range(-1.0..1.0)).collect();
+    // Standard normal draws (Box-Muller), as `torch.randn` gives the PyTorch reference.
+    let mut normal = |n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|_| {
+                let (u, v): (f32, f32) = (rng.random_range(f32::EPSILON..1.0), rng.random());
+                (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
+            })
+            .collect()
+    };
+    let adv = normal(batch);
+    let returns = normal(batch);
+    let logp_old = -(ACTIONS as f32).ln();
     let mut policy = Learner::new(ACTIONS, 1);
     let mut value = Learner::new(1, 2);
     let mut p = vec![0.0; batch * ACTIONS];
     let mut surrogate = |logits: &[f32], d: &mut [f32]| {
         softmax(logits, ACTIONS, &mut p);
-        // Unclipped surrogate gradient at the logits: -A (onehot - p) / B.
-        for j in 0..batch {
-            for i in 0..ACTIONS {
-                let onehot = if i == actions[j] { 1.0 } else { 0.0 };
-                d[j * ACTIONS + i] = -adv[j] * (onehot - p[j * ACTIONS + i]) / batch as f32;
+        // The trainer's clipped surrogate (clip 0.1, no entropy term), averaged over the batch.
+        for (j, (p, d)) in p
+            .chunks_exact(ACTIONS)
+            .zip(d.chunks_exact_mut(ACTIONS))
+            .enumerate()
+        {
+            surrogate(p, actions[j], adv[j], logp_old, 0.1, 0.0, d);
+            for d in d.iter_mut() {
+                *d /= batch as f32;
             }
         }
     };
