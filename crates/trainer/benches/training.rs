@@ -85,7 +85,7 @@ fn rust_ms_per_step(batch: usize, ppo: bool) -> f64 {
     let mut policy = Learner::new(ACTIONS, 1);
     let mut value = Learner::new(1, 2);
     let mut p = vec![0.0; batch * ACTIONS];
-    let mut surrogate = |logits: &[f32], d: &mut [f32]| {
+    let mut policy_loss = |logits: &[f32], d: &mut [f32]| {
         softmax(logits, ACTIONS, &mut p);
         // The trainer's clipped surrogate (clip 0.1, no entropy term), averaged over the batch.
         for (j, (p, d)) in p
@@ -107,11 +107,11 @@ fn rust_ms_per_step(batch: usize, ppo: bool) -> f64 {
     let mut step = || {
         if ppo {
             rayon::join(
-                || policy.step(&obs, batch, &mut surrogate),
+                || policy.step(&obs, batch, &mut policy_loss),
                 || value.step(&obs, batch, squared_error),
             );
         } else {
-            policy.step(&obs, batch, &mut surrogate);
+            policy.step(&obs, batch, &mut policy_loss);
         }
     };
     for _ in 0..20 {
