@@ -888,17 +888,21 @@ fn crop_cells(raw: &[u16], grid: Grid, centre: Cell, c: i32, inv_t: f32, out: &m
 #[inline(always)]
 fn stamps_to_fractions(raw: &[u16], inv_t: f32, out: &mut [f32]) {
     #[inline(always)]
+    fn fraction(r: u16, inv_t: f32) -> f32 {
+        f32::from(r.saturating_sub(1)) * inv_t
+    }
+    #[inline(always)]
     fn lanes(r: &[u16], inv_t: f32, o: &mut [f32]) {
         let r: &[u16; 8] = r.try_into().expect("8 lanes");
         let o: &mut [f32; 8] = o.try_into().expect("8 lanes");
         for i in 0..8 {
-            o[i] = f32::from(r[i].saturating_sub(1)) * inv_t;
+            o[i] = fraction(r[i], inv_t);
         }
     }
     let n = raw.len();
     if n < 8 {
         for (o, &r) in out.iter_mut().zip(raw) {
-            *o = f32::from(r.saturating_sub(1)) * inv_t;
+            *o = fraction(r, inv_t);
         }
         return;
     }
