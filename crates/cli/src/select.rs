@@ -1,5 +1,6 @@
-//! `argus select`: chooses a training run's checkpoint on validation seeds. Every kept
-//! checkpoint (`checkpoint-N.safetensors`, `best.safetensors`, `checkpoint.safetensors`) runs
+//! `argus select`: chooses a training run's checkpoint on validation seeds. Every checkpoint
+//! in the run folder (every `*.safetensors`: `checkpoint-N`, `checkpoint`, `best`,
+//! `imitation`, and any copy kept beside them) runs
 //! greedily at the 20 points of Figs. 7-10 on seeds 600000.. (the validation seeds of `argus
 //! train`, more of them), beside PAMTS and A-CMOMMT on the same seeds; the checkpoint with the
 //! best mean eta margin over the better baseline is the choice.
@@ -31,6 +32,8 @@ struct Scored {
     margin: f64,
     /// Points where its eta is at least the better baseline's.
     points_ahead: usize,
+    /// Points where it also has the lower sigma and the higher beta of both baselines.
+    points_all_three: usize,
 }
 
 /// Runs `argus select`: prints every checkpoint's score, writes `RUN/select.csv` and
@@ -39,12 +42,7 @@ pub fn run(args: &SelectArgs) -> Result<()> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.run)
         .with_context(|| format!("cannot read the run folder {}", args.run.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().is_some_and(|x| x == "safetensors")
-                && p.file_name()
-                    .and_then(|n| n.to_str())
-                    .is_some_and(|n| n.starts_with("checkpoint") || n == "best.safetensors")
-        })
+        .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
         .collect();
     paths.sort();
     if paths.is_empty() {
@@ -65,12 +63,14 @@ pub fn run(args: &SelectArgs) -> Result<()> {
         };
         let (rows, margin) = v.measure(&trainer.policy, trainer.episodes_done())?;
         let points_ahead = v.points_ahead(&rows);
+        let points_all_three = v.points_all_three(&rows);
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
         println!(
-            "{name}: {} episodes, mean eta margin {margin:+.4}, eta ahead at {points_ahead} of 20 points",
+            "{name}: {} episodes, mean eta margin {margin:+.4}, eta ahead at {points_ahead} of 20 \
+             points, all three targets at {points_all_three}",
             trainer.episodes_done()
         );
         points.extend(rows);
@@ -79,6 +79,7 @@ pub fn run(args: &SelectArgs) -> Result<()> {
             episodes: trainer.episodes_done(),
             margin,
             points_ahead,
+            points_all_three,
         });
     }
     crate::sweep::write_csv(&args.run.join("select.csv"), &scored)?;

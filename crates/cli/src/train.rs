@@ -5,7 +5,11 @@ use anyhow::{bail, Context, Result};
 use argus_args::ScenarioArgs;
 use argus_core::{evaluate, ActionSelection, MetricsSummary};
 use argus_plots::{self as plot, Point, Series};
-use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer, UpdateStats, Varied};
+use argus_policies::PolicySpec;
+use argus_trainer::{
+    Imitation, ImitationConfig, ImitationStats, NetPolicyFactory, PpoConfig, Trainer, UpdateStats,
+    Varied,
+};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -102,6 +106,27 @@ pub struct TrainArgs {
     /// Validation episodes per sweep point.
     #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
     pub validation_episodes: u32,
+    /// Warm start by imitation (off by default): before PPO, the policy learns this baseline's
+    /// moves and the value net the returns of the episodes it leads (behaviour cloning with
+    /// DAgger's mixing, on the training missions and ranges, seeds offset by another
+    /// 1,000,000). Writes imitation.csv and imitation.safetensors, and validates once after.
+    #[arg(long, value_name = "POLICY")]
+    pub imitate: Option<PolicySpec>,
+    /// Imitation episodes.
+    #[arg(long, default_value_t = 400)]
+    pub imitate_episodes: u64,
+    /// Imitation episodes collected per round.
+    #[arg(long, default_value_t = 4)]
+    pub imitate_envs: usize,
+    /// Passes over each imitation round's samples.
+    #[arg(long, default_value_t = 4)]
+    pub imitate_epochs: u32,
+    /// Adam learning rate of both nets during imitation.
+    #[arg(long, default_value_t = 1e-3)]
+    pub imitate_lr: f64,
+    /// Probability that a move played during imitation is the student's own sample.
+    #[arg(long, default_value_t = 0.5)]
+    pub imitate_student_share: f64,
     /// Mission of the training episodes; its seed is offset by 1,000,000.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -238,6 +263,95 @@ fn plot_curve(path: &Path, rows: &[LogRow]) -> Result<()> {
     )
 }
 
+/// A progress bar over `len` units named `unit`, with elapsed time, ETA and a message.
+fn progress_bar(len: u64, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{bar:30}} {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ETA {{eta}}  {{msg}}"
+        ))
+        .expect("valid template"),
+    );
+    bar
+}
+
+/// The imitation phase that `--imitate teacher` and its settings ask for.
+fn imitation_phase(args: &TrainArgs, teacher: PolicySpec) -> Result<Imitation> {
+    Imitation::new(ImitationConfig {
+        teacher: teacher.name().to_owned(),
+        episodes: args.imitate_episodes,
+        envs: args.imitate_envs,
+        epochs: args.imitate_epochs,
+        lr: args.imitate_lr,
+        student_share: args.imitate_student_share,
+    })
+    .map_err(|e| anyhow::anyhow!("imitation setting out of range (flag --imitate-<setting>): {e}"))
+}
+
+/// Plays the imitation phase to its end, logging each round to imitation.csv; then writes the
+/// imitated nets to imitation.safetensors.
+fn imitate(
+    out: &Path,
+    trainer: &mut Trainer,
+    phase: &mut Imitation,
+    teacher: PolicySpec,
+) -> Result<()> {
+    let bar = progress_bar(phase.config.episodes, "imitation episodes");
+    let mut rows: Vec<ImitationStats> = Vec::new();
+    while !phase.is_done() {
+        let s = phase.round(trainer, &teacher);
+        bar.set_position(s.episodes);
+        bar.set_message(format!(
+            "agreement {:.3}, cross-entropy {:.3}, eta {:.3}",
+            s.agreement, s.cross_entropy, s.eta
+        ));
+        rows.push(s);
+        crate::sweep::write_csv(&out.join("imitation.csv"), &rows)?;
+    }
+    bar.finish_and_clear();
+    if let Some(s) = rows.last() {
+        println!(
+            "imitated {teacher} for {} episodes: agreement {:.3}, cross-entropy {:.3}, value loss {:.3}",
+            s.episodes, s.agreement, s.cross_entropy, s.value_loss
+        );
+    }
+    trainer.save(&out.join("imitation.safetensors"))?;
+    Ok(())
+}
+
+/// Validates the policy after `done` episodes: appends its rows, rewrites validation.csv and
+/// validation.png, and keeps best.safetensors and best.json when its margin is the best so far.
+/// Returns the progress message.
+fn validate(
+    v: &Validation,
+    trainer: &Trainer,
+    done: u64,
+    out: &Path,
+    rows: &mut Vec<ValidationRow>,
+    best: &mut Option<Best>,
+) -> Result<String> {
+    let (new_rows, margin) = v.measure(&trainer.policy, done)?;
+    rows.extend(new_rows);
+    let mut all = v.baseline_rows.clone();
+    all.extend(rows.iter().cloned());
+    crate::sweep::write_csv(&out.join("validation.csv"), &all)?;
+    v.plot(&out.join("validation.png"), rows)?;
+    if best.as_ref().is_none_or(|b| margin > b.margin) {
+        trainer.save(&out.join("best.safetensors"))?;
+        let b = Best {
+            episodes: done,
+            margin,
+        };
+        std::fs::write(out.join("best.json"), serde_json::to_string_pretty(&b)?)?;
+        *best = Some(b);
+    }
+    let b = best.as_ref().expect("set above");
+    Ok(format!(
+        ", validation margin {margin:+.3} (best {:+.3} at {})",
+        b.margin, b.episodes
+    ))
+}
+
 /// Runs `argus train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
     if let Some(n) = args.threads {
@@ -263,6 +377,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             args.checkpoint_every
         );
     }
+    let mut imitation = match args.imitate {
+        Some(_) if args.resume => {
+            bail!("--imitate runs before PPO on a fresh run only; leave it out when resuming")
+        }
+        Some(teacher) => Some((teacher, imitation_phase(args, teacher)?)),
+        None => None,
+    };
     plot::ensure_font()?;
     let holds_a_run = std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some());
     if holds_a_run && !args.resume {
@@ -304,6 +425,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             "mission": trainer.mission,
             "vary": trainer.vary,
             "ppo": trainer.ppo,
+            "imitation": imitation.as_ref().map(|(_, phase)| &phase.config),
         });
         std::fs::write(
             args.out.join("run.json"),
@@ -342,19 +464,20 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .episodes_done()
         .checked_div(args.validate_every)
         .map_or(u64::MAX, |k| (k + 1) * args.validate_every);
-    let bar = ProgressBar::new(trainer.ppo.episodes);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} episodes, {elapsed} elapsed, ETA {eta}  {msg}",
-        )
-        .expect("valid template"),
-    );
+    let mut margin_msg = String::new();
+    if let Some((teacher, phase)) = imitation.as_mut() {
+        imitate(&args.out, &mut trainer, phase, *teacher)?;
+        if let Some(v) = validation.as_ref() {
+            margin_msg = validate(v, &trainer, 0, &args.out, &mut validation_rows, &mut best)?;
+            println!("after imitation{margin_msg}");
+        }
+    }
+    let bar = progress_bar(trainer.ppo.episodes, "episodes");
     bar.set_position(trainer.episodes_done());
     let started = Instant::now();
     let resumed_at = trainer.episodes_done();
     let mut window = Vec::new();
     let mut recent_eta = std::collections::VecDeque::new();
-    let mut margin_msg = String::new();
     let mut next_log = (trainer.episodes_done() / args.log_every + 1) * args.log_every;
     let mut next_checkpoint =
         (trainer.episodes_done() / args.checkpoint_every + 1) * args.checkpoint_every;
@@ -376,26 +499,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             .as_ref()
             .filter(|_| done >= next_validation || trainer.is_done())
         {
-            let (rows, margin) = v.measure(&trainer.policy, done)?;
-            validation_rows.extend(rows);
-            let mut all = v.baseline_rows.clone();
-            all.extend(validation_rows.iter().cloned());
-            crate::sweep::write_csv(&validation_path, &all)?;
-            v.plot(&args.out.join("validation.png"), &validation_rows)?;
-            if best.as_ref().is_none_or(|b| margin > b.margin) {
-                trainer.save(&args.out.join("best.safetensors"))?;
-                let b = Best {
-                    episodes: done,
-                    margin,
-                };
-                std::fs::write(&best_json, serde_json::to_string_pretty(&b)?)?;
-                best = Some(b);
-            }
-            let b = best.as_ref().expect("set above");
-            margin_msg = format!(
-                ", validation margin {margin:+.3} (best {:+.3} at {})",
-                b.margin, b.episodes
-            );
+            margin_msg = validate(
+                v,
+                &trainer,
+                done,
+                &args.out,
+                &mut validation_rows,
+                &mut best,
+            )?;
             next_validation += args.validate_every;
         }
         if done >= next_log || trainer.is_done() {

@@ -44,6 +44,10 @@ pub struct Validation {
     episodes: usize,
     /// Best of PAMTS and A-CMOMMT's eta at each point, in `points` order.
     best_baseline_eta: Vec<f64>,
+    /// Lowest of their sigmas at each point.
+    best_baseline_sigma: Vec<f64>,
+    /// Highest of their betas at each point.
+    best_baseline_beta: Vec<f64>,
     /// The baselines' rows, measured once.
     pub baseline_rows: Vec<ValidationRow>,
 }
@@ -74,19 +78,28 @@ impl Validation {
         }
         let mut baseline_rows = Vec::new();
         let mut best_baseline_eta = Vec::new();
+        let mut best_baseline_sigma = Vec::new();
+        let mut best_baseline_beta = Vec::new();
         for (f, v, c) in &points {
-            let mut best = f64::NEG_INFINITY;
+            let (mut eta, mut sigma, mut beta) =
+                (f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
             for spec in [PolicySpec::Pamts, PolicySpec::ACmommt] {
                 let s = MetricsSummary::of(&evaluate(c, &spec, episodes)?);
-                best = best.max(s.eta.mean);
+                eta = eta.max(s.eta.mean);
+                sigma = sigma.min(s.sigma.mean);
+                beta = beta.max(s.beta.mean);
                 baseline_rows.push(row(0, f, *v, spec.name(), &s));
             }
-            best_baseline_eta.push(best);
+            best_baseline_eta.push(eta);
+            best_baseline_sigma.push(sigma);
+            best_baseline_beta.push(beta);
         }
         Ok(Self {
             points,
             episodes,
             best_baseline_eta,
+            best_baseline_sigma,
+            best_baseline_beta,
             baseline_rows,
         })
     }
@@ -113,6 +126,19 @@ impl Validation {
         rows.iter()
             .zip(&self.best_baseline_eta)
             .filter(|(r, best)| r.eta >= **best)
+            .count()
+    }
+
+    /// How many of `rows` (one measure) meet all three targets: eta at least the better
+    /// baseline's, sigma below both baselines', beta above both.
+    pub fn points_all_three(&self, rows: &[ValidationRow]) -> usize {
+        rows.iter()
+            .enumerate()
+            .filter(|(i, r)| {
+                r.eta >= self.best_baseline_eta[*i]
+                    && r.sigma < self.best_baseline_sigma[*i]
+                    && r.beta > self.best_baseline_beta[*i]
+            })
             .count()
     }
 

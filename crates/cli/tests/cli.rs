@@ -532,6 +532,62 @@ fn train_names_a_bad_range() {
 }
 
 #[test]
+fn train_imitates_a_baseline_before_ppo() {
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train_imitation");
+    let _ = std::fs::remove_dir_all(&run);
+    let dir = run.to_str().unwrap();
+    let train = |extra: &str| {
+        let mut args = words(
+            "train --episodes 1 --log-every 1 --checkpoint-every 1 --set steps=10 --set uavs=2 \
+             --eval-episodes 1 --validate-every 1 --validation-episodes 1",
+        );
+        args.extend(["--out", dir]);
+        args.extend(words(extra));
+        argus(&args)
+    };
+    let o = train("--imitate a-cmommt --imitate-episodes 3 --imitate-envs 2");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = std::fs::read_to_string(run.join("imitation.csv")).unwrap();
+    let episodes: Vec<&str> = log
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(episodes, ["2", "3"], "{log}");
+    assert!(run.join("imitation.safetensors").exists());
+    let validation = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let after_imitation = validation
+        .lines()
+        .filter(|l| l.starts_with("0,") && l.contains(",policy,"))
+        .count();
+    assert_eq!(after_imitation, 20, "{validation}");
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["imitation"]["teacher"], "a-cmommt");
+    for (extra, needle) in [
+        ("--resume --imitate pamts", "fresh run only"),
+        (
+            "--force --imitate pamts --imitate-student-share 1.5",
+            "student_share is 1.5, must be in [0, 1]",
+        ),
+        (
+            "--force --imitate pamts --imitate-episodes 0",
+            "episodes is 0, must be >= 1",
+        ),
+        ("--force --imitate nobody", "unknown policy `nobody`"),
+    ] {
+        let o = train(extra);
+        assert!(!o.status.success(), "{extra} accepted");
+        assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
+    }
+    assert!(
+        run.join("imitation.safetensors").exists(),
+        "a refused run removes nothing"
+    );
+    std::fs::remove_dir_all(&run).unwrap();
+}
+
+#[test]
 fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("compare");
     let _ = std::fs::remove_dir_all(&dir);

@@ -334,17 +334,16 @@ impl VecMission {
             });
     }
 
-    /// Steps every episode with each UAV's own policy (`policies[e * M + i]`).
-    pub fn step_with(&mut self, policies: &mut [Box<dyn Policy>], actions: &mut [Action]) {
+    /// Asks each UAV's own policy (`policies[e * M + i]`) for its next action, without
+    /// stepping: [`Self::step`] then plays these actions or others (imitation labels the
+    /// states a student visits with a teacher's moves).
+    pub fn act_with(&mut self, policies: &mut [Box<dyn Policy>], actions: &mut [Action]) {
         let m = self.config.uavs as usize;
         self.missions
             .par_iter_mut()
             .zip(policies.par_chunks_mut(m))
             .zip(actions.par_chunks_mut(m))
-            .for_each(|((mission, p), a)| {
-                mission.act(p, a);
-                mission.step(a);
-            });
+            .for_each(|((mission, p), a)| mission.act(p, a));
     }
 
     /// Writes every sample's observation into `out` (`agents() * obs_len()` floats).

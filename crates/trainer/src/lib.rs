@@ -7,9 +7,11 @@
 //! shuffled minibatches. The two nets train side by side on the two cores.
 
 pub mod checkpoint;
+pub mod imitation;
 pub mod net_policy;
 pub mod scenarios;
 
+pub use imitation::{Imitation, ImitationConfig, ImitationStats};
 pub use net_policy::NetPolicyFactory;
 pub use scenarios::{Varied, VariedError};
 
