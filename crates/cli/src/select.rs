@@ -2,8 +2,10 @@
 //! in the run folder (every `*.safetensors`: `checkpoint-N`, `checkpoint`, `best`,
 //! `imitation`, and any copy kept beside them) runs
 //! greedily at the 20 points of Figs. 7-10 on seeds 600000.. (the validation seeds of `argus
-//! train`, more of them), beside PAMTS and A-CMOMMT on the same seeds; the checkpoint with the
-//! best mean eta margin over the better baseline is the choice.
+//! train`, more of them), beside PAMTS and A-CMOMMT on the same seeds. The choice is the
+//! checkpoint that meets all three targets (eta at least the better baseline's, sigma below
+//! both, beta above both) at the most points, ties going to the best mean eta margin over the
+//! better baseline.
 
 use crate::validation::{Validation, ValidationRow};
 use anyhow::{bail, Context, Result};
@@ -34,6 +36,16 @@ struct Scored {
     points_ahead: usize,
     /// Points where it also has the lower sigma and the higher beta of both baselines.
     points_all_three: usize,
+}
+
+/// The checkpoint meeting all three targets at the most points, ties going to the best mean
+/// eta margin.
+fn choose(scored: &[Scored]) -> Option<&Scored> {
+    scored.iter().max_by(|a, b| {
+        a.points_all_three
+            .cmp(&b.points_all_three)
+            .then(a.margin.total_cmp(&b.margin))
+    })
 }
 
 /// Runs `argus select`: prints every checkpoint's score, writes `RUN/select.csv` and
@@ -84,16 +96,41 @@ pub fn run(args: &SelectArgs) -> Result<()> {
     }
     crate::sweep::write_csv(&args.run.join("select.csv"), &scored)?;
     crate::sweep::write_csv(&args.run.join("select_points.csv"), &points)?;
-    let best = scored
-        .iter()
-        .max_by(|a, b| a.margin.total_cmp(&b.margin))
-        .expect("at least one checkpoint");
+    let best = choose(&scored).expect("at least one checkpoint");
     println!(
-        "chosen: {} ({} episodes, margin {:+.4}); wrote {}",
+        "chosen: {} ({} episodes, all three targets at {} points, margin {:+.4}); wrote {}",
         best.checkpoint,
         best.episodes,
+        best.points_all_three,
         best.margin,
         args.run.join("select.csv").display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scored(name: &str, margin: f64, points_all_three: usize) -> Scored {
+        Scored {
+            checkpoint: name.into(),
+            episodes: 0,
+            margin,
+            points_ahead: 0,
+            points_all_three,
+        }
+    }
+
+    #[test]
+    fn the_most_points_meeting_all_three_targets_win_then_the_margin() {
+        let s = [
+            scored("a", 0.01, 3),
+            scored("b", -0.02, 5),
+            scored("c", -0.01, 5),
+            scored("d", 0.03, 4),
+        ];
+        assert_eq!(choose(&s).unwrap().checkpoint, "c");
+        assert!(choose(&[]).is_none());
+    }
 }
