@@ -79,6 +79,9 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let train_seed = trainer.ppo.seed.to_string();
     let mission_seed = trainer.mission.seed.to_string();
     let vary = serde_json::to_string(&trainer.vary)?;
+    // The imitation warm start, if the run had one (run.json; `null` otherwise).
+    let imitation = run_info["imitation"].clone();
+    let imitation_text = imitation.to_string();
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
@@ -90,6 +93,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             ("argus.train_seed", &train_seed),
             ("argus.mission_seed", &mission_seed),
             ("argus.vary", &vary),
+            ("argus.imitation", &imitation_text),
             ("argus.commit", &commit),
         ],
     )?;
@@ -101,10 +105,13 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let policy = PolicyArg::Onnx(out.clone()).load(Exec::Sample)?;
     policy.check(&eval_config)?;
     let summary = MetricsSummary::of(&evaluate(&eval_config, &policy, args.eval_episodes)?);
+    let greedy = PolicyArg::Onnx(out.clone()).load(Exec::Greedy)?;
+    let greedy_summary = MetricsSummary::of(&evaluate(&eval_config, &greedy, args.eval_episodes)?);
     let meta = serde_json::json!({
         "model": out,
         "scenario": trainer.mission,
         "vary": trainer.vary,
+        "imitation": imitation,
         "ppo": trainer.ppo,
         "episodes": trainer.episodes_done(),
         "training_wall_s": wall,
@@ -117,10 +124,18 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             "sigma": summary.sigma,
             "beta": summary.beta,
         },
+        "evaluation_greedy": {
+            "episodes": args.eval_episodes,
+            "seeds": format!("0..{}", args.eval_episodes),
+            "exec": "greedy",
+            "eta": greedy_summary.eta,
+            "sigma": greedy_summary.sigma,
+            "beta": greedy_summary.beta,
+        },
     });
     std::fs::write(&meta_path, serde_json::to_string_pretty(&meta)? + "\n")?;
     println!(
-        "wrote {} and {}: {} episodes, {summary}",
+        "wrote {} and {}: {} episodes, sampled {summary}; greedy {greedy_summary}",
         out.display(),
         meta_path.display(),
         trainer.episodes_done(),

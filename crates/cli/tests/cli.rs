@@ -564,6 +564,17 @@ fn train_imitates_a_baseline_before_ppo() {
     let info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(info["imitation"]["teacher"], "a-cmommt");
+    // The exported model's metadata names the warm start and has both decision rules' figures.
+    let o = argus(&["export", "--run", dir, "--eval-episodes", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
+    assert_eq!(meta["imitation"]["episodes"], 3);
+    assert_eq!(meta["evaluation_greedy"]["exec"], "greedy");
+    assert!(
+        meta["evaluation_greedy"]["eta"]["mean"].is_number(),
+        "{meta}"
+    );
     for (extra, needle) in [
         ("--resume --imitate pamts", "fresh run only"),
         (
