@@ -6,10 +6,12 @@
 //! argus compare [--results results] [--policy onnx:models/policy.onnx] [--against pamts,a-cmommt]
 //! argus train [--episodes 3000] [PPO flags] [--out runs/train] [--resume]
 //! argus select [--run runs/train] [--episodes 20]
+//! argus average --checkpoints A,B,... --out FILE
 //! argus export [--run runs/train] [--out models/policy.onnx]
 //! argus render [--policy P] [--uav K] [--out DIR] [scenario options]
 //! ```
 
+mod average;
 mod compare;
 mod eval;
 mod export;
@@ -41,6 +43,8 @@ enum Command {
     Train(Box<train::TrainArgs>),
     /// Choose a training run's checkpoint on validation seeds at the 20 sweep points.
     Select(select::SelectArgs),
+    /// Average the weights of several checkpoints of one run into a new checkpoint.
+    Average(average::AverageArgs),
     /// Export a training run's policy as ONNX, evaluate it through ONNX Runtime, write metadata.
     Export(export::ExportArgs),
     /// Draw one episode as an animated GIF and PNG frames.
@@ -55,6 +59,7 @@ fn main() {
         Command::Compare(args) => compare::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Select(args) => select::run(&args),
+        Command::Average(args) => average::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Render(args) => render::run(&args),
     };

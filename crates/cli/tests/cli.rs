@@ -599,6 +599,66 @@ fn train_imitates_a_baseline_before_ppo() {
 }
 
 #[test]
+fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("average");
+    let _ = std::fs::remove_dir_all(&base);
+    let train = |name: &str, uavs: &str| {
+        let dir = base.join(name);
+        let mut args = words(
+            "train --episodes 2 --log-every 1 --checkpoint-every 1 --keep-every 1 --set steps=10 \
+             --eval-episodes 1 --validate-every 0",
+        );
+        let set = format!("uavs={uavs}");
+        args.extend(["--set", &set, "--out", dir.to_str().unwrap()]);
+        let o = argus(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        dir
+    };
+    let (a, b) = (train("a", "2"), train("b", "3"));
+    let ck = |dir: &PathBuf, n: u32| {
+        dir.join(format!("checkpoint-{n}.safetensors"))
+            .to_str()
+            .unwrap()
+            .to_owned()
+    };
+    let out = a.join("mean.safetensors");
+    let average = |list: String| {
+        argus(&[
+            "average",
+            "--checkpoints",
+            &list,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let o = average(format!("{},{}", ck(&a, 1), ck(&a, 2)));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = argus(&[
+        "export",
+        "--run",
+        a.to_str().unwrap(),
+        "--checkpoint",
+        out.to_str().unwrap(),
+        "--eval-episodes",
+        "1",
+    ]);
+    assert!(o.status.success(), "the average exports: {}", stderr(&o));
+    for (list, needle) in [
+        (format!("{},{}", ck(&a, 1), ck(&a, 2)), "exists: --force"),
+        (ck(&a, 1), "needs at least 2"),
+        (
+            format!("{},{}", ck(&a, 1), ck(&b, 2)),
+            "is from another run",
+        ),
+    ] {
+        let o = average(list.clone());
+        assert!(!o.status.success(), "{list} accepted");
+        assert!(stderr(&o).contains(needle), "{list}: {}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&base).unwrap();
+}
+
+#[test]
 fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("compare");
     let _ = std::fs::remove_dir_all(&dir);

@@ -136,6 +136,30 @@ impl Net {
         ]
     }
 
+    /// The element-wise mean of `nets` (weight averaging along a training run); `None` when
+    /// `nets` is empty or their output sizes differ.
+    pub fn mean(nets: &[&Net]) -> Option<Net> {
+        let first = nets.first()?;
+        if nets.iter().any(|n| n.out != first.out) {
+            return None;
+        }
+        let mut sum = Net::zeros(first.out);
+        for n in nets {
+            for (acc, t) in sum.tensors_mut().into_iter().zip(n.tensors()) {
+                for (a, &v) in acc.iter_mut().zip(t) {
+                    *a += v;
+                }
+            }
+        }
+        let k = nets.len() as f32;
+        for t in sum.tensors_mut() {
+            for a in t.iter_mut() {
+                *a /= k;
+            }
+        }
+        Some(sum)
+    }
+
     /// Sets every value to zero.
     pub fn fill_zero(&mut self) {
         for t in self.tensors_mut() {
@@ -830,6 +854,34 @@ mod tests {
             let v: f64 = (0..batch).map(|s| f64::from(d_y[s * n_out + o])).sum();
             close(d_b[o], 0.5 + v, "d_b");
         }
+    }
+
+    #[test]
+    fn the_mean_of_nets_averages_every_weight() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (a, b, c) = (
+            Net::init(ACTIONS, &mut rng),
+            Net::init(ACTIONS, &mut rng),
+            Net::init(ACTIONS, &mut rng),
+        );
+        let m = Net::mean(&[&a, &b, &c]).unwrap();
+        for (((tm, ta), tb), tc) in m
+            .tensors()
+            .into_iter()
+            .zip(a.tensors())
+            .zip(b.tensors())
+            .zip(c.tensors())
+        {
+            for (((&x, &p), &q), &r) in tm.iter().zip(ta).zip(tb).zip(tc) {
+                assert!((x - (p + q + r) / 3.0).abs() < 1e-6);
+            }
+        }
+        assert_eq!(Net::mean(&[&a]).unwrap(), a);
+        assert!(Net::mean(&[]).is_none());
+        assert!(
+            Net::mean(&[&a, &Net::zeros(1)]).is_none(),
+            "output sizes differ"
+        );
     }
 
     #[test]

@@ -1,0 +1,75 @@
+//! `argus average`: the weight average of several checkpoints of one training run (stochastic
+//! weight averaging along the run), written as a checkpoint that `argus select` scores and
+//! `argus export` exports like any other.
+
+use anyhow::{bail, Context, Result};
+use argus_nn::Net;
+use argus_trainer::Trainer;
+use clap::Args;
+use std::path::PathBuf;
+
+/// Options of `argus average`.
+#[derive(Args, Debug)]
+pub struct AverageArgs {
+    /// Checkpoints to average (two or more, of one run: the same mission, ranges and PPO
+    /// settings).
+    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    pub checkpoints: Vec<PathBuf>,
+    /// The averaged checkpoint written. It carries the last checkpoint's episode count,
+    /// optimiser state and random stream, so `--resume` from it goes on from there with the
+    /// averaged weights.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Overwrite OUT if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Runs `argus average`.
+pub fn run(args: &AverageArgs) -> Result<()> {
+    if args.checkpoints.len() < 2 {
+        bail!(
+            "--checkpoints names {} checkpoint(s); averaging needs at least 2",
+            args.checkpoints.len()
+        );
+    }
+    let mut trainers = args
+        .checkpoints
+        .iter()
+        .map(|p| Trainer::resume(p, None).with_context(|| format!("reading {}", p.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let first = &trainers[0];
+    for (t, path) in trainers.iter().zip(&args.checkpoints).skip(1) {
+        if t.mission != first.mission || t.vary != first.vary || t.ppo != first.ppo {
+            bail!(
+                "{} is from another run than {} (its mission, ranges or PPO settings differ)",
+                path.display(),
+                args.checkpoints[0].display()
+            );
+        }
+    }
+    if args.out.exists() && !args.force {
+        bail!(
+            "{} exists: --force overwrites it, or name another --out",
+            args.out.display()
+        );
+    }
+    let policies: Vec<&Net> = trainers.iter().map(|t| &t.policy).collect();
+    let values: Vec<&Net> = trainers.iter().map(|t| &t.value).collect();
+    let policy = Net::mean(&policies).expect("one run's nets share their shapes");
+    let value = Net::mean(&values).expect("one run's nets share their shapes");
+    let episodes: Vec<String> = trainers
+        .iter()
+        .map(|t| t.episodes_done().to_string())
+        .collect();
+    let mut out = trainers.pop().expect("at least 2");
+    out.policy = policy;
+    out.value = value;
+    out.save(&args.out)?;
+    println!(
+        "wrote {}: the mean of the checkpoints at {} episodes",
+        args.out.display(),
+        episodes.join(", ")
+    );
+    Ok(())
+}
