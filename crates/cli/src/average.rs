@@ -4,7 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use argus_nn::Net;
-use argus_trainer::Trainer;
+use argus_trainer::{PpoConfig, Trainer};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -38,9 +38,15 @@ pub fn run(args: &AverageArgs) -> Result<()> {
         .iter()
         .map(|p| Trainer::resume(p, None).with_context(|| format!("reading {}", p.display())))
         .collect::<Result<Vec<_>>>()?;
+    // One run: the same mission, ranges and PPO settings, the schedule's length aside (a
+    // resumed run may have extended it).
+    let settings = |t: &Trainer| PpoConfig {
+        episodes: 0,
+        ..t.ppo.clone()
+    };
     let first = &trainers[0];
     for (t, path) in trainers.iter().zip(&args.checkpoints).skip(1) {
-        if t.mission != first.mission || t.vary != first.vary || t.ppo != first.ppo {
+        if t.mission != first.mission || t.vary != first.vary || settings(t) != settings(first) {
             bail!(
                 "{} is from another run than {} (its mission, ranges or PPO settings differ)",
                 path.display(),

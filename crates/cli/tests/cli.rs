@@ -643,6 +643,26 @@ fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
         "1",
     ]);
     assert!(o.status.success(), "the average exports: {}", stderr(&o));
+    // A resumed run whose schedule was extended is still one run.
+    let o = argus(&[
+        "train",
+        "--out",
+        a.to_str().unwrap(),
+        "--resume",
+        "--episodes",
+        "3",
+        "--eval-episodes",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = argus(&[
+        "average",
+        "--checkpoints",
+        &format!("{},{}", ck(&a, 1), ck(&a, 3)),
+        "--out",
+        a.join("mean-1-3.safetensors").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
     for (list, needle) in [
         (format!("{},{}", ck(&a, 1), ck(&a, 2)), "exists: --force"),
         (ck(&a, 1), "needs at least 2"),
