@@ -4,7 +4,7 @@
 //! student's own, so that it also learns the teacher's answer in the states its own mistakes
 //! lead to.
 
-use crate::{gae, scenarios, Learner, Rollout, Trainer};
+use crate::{scenarios, Learner, Rollout, Trainer};
 use argus_core::{Action, ActionSelection, MissionConfig, Policy, PolicyFactory, VecMission};
 use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
 use rand::seq::SliceRandom;
@@ -188,10 +188,7 @@ fn collect(
     let b = sim.agents();
     let steps = sim.config().steps as usize;
     let buf: &mut Rollout = &mut trainer.buf;
-    buf.obs.resize((steps + 1) * b * IN_LEN, 0.0);
-    buf.actions.clear();
-    buf.logp.clear();
-    buf.rewards.resize(steps * b, 0.0);
+    buf.start(steps, b);
     let mut ws = Workspace::default();
     let mut probs = vec![0.0; b * ACTIONS];
     let mut labels = vec![Action::STAY; b];
@@ -217,23 +214,7 @@ fn collect(
         sim.step(&played, &mut buf.rewards[t * b..(t + 1) * b]);
     }
     sim.observe(&mut buf.obs[steps * b * IN_LEN..(steps + 1) * b * IN_LEN]);
-    buf.values.resize((steps + 1) * b, 0.0);
-    for (o, v) in buf
-        .obs
-        .chunks(1024 * IN_LEN)
-        .zip(buf.values.chunks_mut(1024))
-    {
-        trainer.value.forward(o, v.len(), &mut ws);
-        v.copy_from_slice(ws.output());
-    }
-    gae(
-        &buf.rewards,
-        &buf.values,
-        b,
-        &trainer.ppo,
-        &mut buf.advantages,
-        &mut buf.returns,
-    );
+    buf.evaluate(&trainer.value, b, &trainer.ppo, &mut ws);
     agreed as f64 / (steps * b).max(1) as f64
 }
 

@@ -239,6 +239,39 @@ struct Rollout {
     advantages: Vec<f32>,
 }
 
+impl Rollout {
+    /// Empties the buffer for an episode of `steps` steps over `b` slots.
+    fn start(&mut self, steps: usize, b: usize) {
+        self.obs.resize((steps + 1) * b * IN_LEN, 0.0);
+        self.actions.clear();
+        self.logp.clear();
+        self.rewards.resize(steps * b, 0.0);
+    }
+
+    /// Once o_0..o_T and the rewards of `b` slots are in: V(o_t) for t = 0..=T (in chunks, to
+    /// bound the workspace), then the advantages and value targets by [`gae`].
+    fn evaluate(&mut self, value: &Net, b: usize, ppo: &PpoConfig, ws: &mut Workspace) {
+        let steps = self.rewards.len() / b;
+        self.values.resize((steps + 1) * b, 0.0);
+        for (o, v) in self
+            .obs
+            .chunks(1024 * IN_LEN)
+            .zip(self.values.chunks_mut(1024))
+        {
+            value.forward(o, v.len(), ws);
+            v.copy_from_slice(ws.output());
+        }
+        gae(
+            &self.rewards,
+            &self.values,
+            b,
+            ppo,
+            &mut self.advantages,
+            &mut self.returns,
+        );
+    }
+}
+
 /// One net's minibatch step, with scratch buffers of its own so the two nets can run in
 /// parallel.
 #[derive(Default)]
@@ -359,10 +392,7 @@ impl Trainer {
         let b = self.sim.agents();
         let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
-        buf.obs.resize((steps + 1) * b * IN_LEN, 0.0);
-        buf.actions.clear();
-        buf.logp.clear();
-        buf.rewards.resize(steps * b, 0.0);
+        buf.start(steps, b);
         let mut ws = Workspace::default();
         let mut probs = vec![0.0; b * ACTIONS];
         let mut actions = vec![Action::STAY; b];
@@ -382,24 +412,7 @@ impl Trainer {
         }
         self.sim
             .observe(&mut buf.obs[steps * b * IN_LEN..(steps + 1) * b * IN_LEN]);
-        // V(o_t) for t = 0..=T, in chunks to bound the workspace.
-        buf.values.resize((steps + 1) * b, 0.0);
-        for (o, v) in buf
-            .obs
-            .chunks(1024 * IN_LEN)
-            .zip(buf.values.chunks_mut(1024))
-        {
-            self.value.forward(o, v.len(), &mut ws);
-            v.copy_from_slice(ws.output());
-        }
-        gae(
-            &buf.rewards,
-            &buf.values,
-            b,
-            &self.ppo,
-            &mut buf.advantages,
-            &mut buf.returns,
-        );
+        buf.evaluate(&self.value, b, &self.ppo, &mut ws);
         if self.ppo.normalize_advantages {
             let n = buf.advantages.len() as f32;
             let mean = buf.advantages.iter().sum::<f32>() / n;

@@ -3,29 +3,11 @@
 
 use argus_core::{evaluate, Action, AgentView, MissionConfig, Policy, PolicyFactory, Rng};
 use argus_trainer::imitation::IMITATION_SEED_OFFSET;
-use argus_trainer::{Imitation, ImitationConfig, PpoConfig, Trainer};
+use argus_trainer::{Imitation, ImitationConfig, Trainer};
 use rand::Rng as _;
 
-fn small() -> (MissionConfig, PpoConfig) {
-    let mission = MissionConfig {
-        grid_length: 15,
-        grid_width: 15,
-        uavs: 2,
-        targets: 3,
-        steps: 16,
-        seed: 40,
-        ..MissionConfig::default()
-    };
-    let ppo = PpoConfig {
-        episodes: 2,
-        minibatch: 16,
-        epochs_policy: 2,
-        epochs_value: 2,
-        seed: 9,
-        ..PpoConfig::default()
-    };
-    (mission, ppo)
-}
+mod common;
+use common::small;
 
 fn imitation(episodes: u64, student_share: f64) -> ImitationConfig {
     ImitationConfig {

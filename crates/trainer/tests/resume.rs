@@ -3,26 +3,8 @@
 use argus_core::MissionConfig;
 use argus_trainer::{PpoConfig, Trainer, Varied};
 
-fn small() -> (MissionConfig, PpoConfig) {
-    let mission = MissionConfig {
-        grid_length: 15,
-        grid_width: 15,
-        uavs: 2,
-        targets: 3,
-        steps: 16,
-        seed: 40,
-        ..MissionConfig::default()
-    };
-    let ppo = PpoConfig {
-        episodes: 3,
-        minibatch: 16,
-        epochs_policy: 2,
-        epochs_value: 2,
-        seed: 9,
-        ..PpoConfig::default()
-    };
-    (mission, ppo)
-}
+mod common;
+use common::small;
 
 #[test]
 fn the_same_seed_gives_the_same_run() {
