@@ -30,6 +30,51 @@ pub struct CompareArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The best of the baselines at one sweep point: the highest eta, the lowest sigma and the
+/// highest beta among them.
+#[derive(Clone, Copy, Debug)]
+pub struct BestBaseline {
+    /// Highest eta.
+    pub eta: f64,
+    /// Lowest sigma.
+    pub sigma: f64,
+    /// Highest beta.
+    pub beta: f64,
+}
+
+/// A policy's margins over the best baselines at one point (issue 14's targets): eta is met
+/// when at least theirs, sigma when below all of theirs, beta when above all of theirs.
+#[derive(Clone, Copy, Debug)]
+pub struct Margins {
+    /// Its eta minus the highest.
+    pub eta: f64,
+    /// The lowest sigma minus its own.
+    pub sigma: f64,
+    /// Its beta minus the highest.
+    pub beta: f64,
+}
+
+impl Margins {
+    /// The margins of a policy with these figures over `best`.
+    pub fn of(eta: f64, sigma: f64, beta: f64, best: &BestBaseline) -> Self {
+        Self {
+            eta: eta - best.eta,
+            sigma: best.sigma - sigma,
+            beta: beta - best.beta,
+        }
+    }
+
+    /// Whether the eta target is met.
+    pub fn eta_met(&self) -> bool {
+        self.eta >= 0.0
+    }
+
+    /// Whether all three targets are met.
+    pub fn all_met(&self) -> bool {
+        self.eta_met() && self.sigma > 0.0 && self.beta > 0.0
+    }
+}
+
 /// A signed gap as text: `+0.012` when met, else `-0.034`.
 fn gap(x: f64) -> String {
     format!("{x:+.3}")
@@ -91,12 +136,21 @@ pub fn run(args: &CompareArgs) -> Result<()> {
                     .expect("at least one baseline")
             };
             let best_eta = best(|r| r.eta, f64::max);
-            let eta_margin = ours.eta - best_eta;
-            let sigma_margin = best(|r| r.sigma, f64::min) - ours.sigma;
-            let beta_margin = ours.beta - best(|r| r.beta, f64::max);
-            let all = eta_margin >= 0.0 && sigma_margin > 0.0 && beta_margin > 0.0;
+            let margins = Margins::of(
+                ours.eta,
+                ours.sigma,
+                ours.beta,
+                &BestBaseline {
+                    eta: best_eta,
+                    sigma: best(|r| r.sigma, f64::min),
+                    beta: best(|r| r.beta, f64::max),
+                },
+            );
+            let (eta_margin, sigma_margin, beta_margin) =
+                (margins.eta, margins.sigma, margins.beta);
+            let all = margins.all_met();
             points += 1;
-            met_eta += usize::from(eta_margin >= 0.0);
+            met_eta += usize::from(margins.eta_met());
             met_all += usize::from(all);
             writeln!(
                 md,

@@ -2,6 +2,7 @@
 //! sweeps (Figs. 7-10) on validation seeds that neither training (1,000,000..) nor the
 //! evaluation tables (0..49) use, against PAMTS and A-CMOMMT on the same seeds.
 
+use crate::compare::{BestBaseline, Margins};
 use anyhow::Result;
 use argus_core::sweep::{figure, Figure};
 use argus_core::{evaluate, ActionSelection, MetricsSummary, MissionConfig, PolicyFactory};
@@ -42,12 +43,8 @@ pub struct ValidationRow {
 pub struct Validation {
     points: Vec<(&'static Figure, u32, MissionConfig)>,
     episodes: usize,
-    /// Best of PAMTS and A-CMOMMT's eta at each point, in `points` order.
-    best_baseline_eta: Vec<f64>,
-    /// Lowest of their sigmas at each point.
-    best_baseline_sigma: Vec<f64>,
-    /// Highest of their betas at each point.
-    best_baseline_beta: Vec<f64>,
+    /// The best of PAMTS and A-CMOMMT at each point, in `points` order.
+    best: Vec<BestBaseline>,
     /// The baselines' rows, measured once.
     pub baseline_rows: Vec<ValidationRow>,
 }
@@ -77,9 +74,7 @@ impl Validation {
             }
         }
         let mut baseline_rows = Vec::new();
-        let mut best_baseline_eta = Vec::new();
-        let mut best_baseline_sigma = Vec::new();
-        let mut best_baseline_beta = Vec::new();
+        let mut best = Vec::new();
         for (f, v, c) in &points {
             let (mut eta, mut sigma, mut beta) =
                 (f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -90,16 +85,12 @@ impl Validation {
                 beta = beta.max(s.beta.mean);
                 baseline_rows.push(row(0, f, *v, spec.name(), &s));
             }
-            best_baseline_eta.push(eta);
-            best_baseline_sigma.push(sigma);
-            best_baseline_beta.push(beta);
+            best.push(BestBaseline { eta, sigma, beta });
         }
         Ok(Self {
             points,
             episodes,
-            best_baseline_eta,
-            best_baseline_sigma,
-            best_baseline_beta,
+            best,
             baseline_rows,
         })
     }
@@ -113,9 +104,9 @@ impl Validation {
         };
         let mut rows = Vec::new();
         let mut margin = 0.0;
-        for ((f, v, c), best) in self.points.iter().zip(&self.best_baseline_eta) {
+        for ((f, v, c), best) in self.points.iter().zip(&self.best) {
             let s = MetricsSummary::of(&evaluate(c, factory, self.episodes)?);
-            margin += s.eta.mean - best;
+            margin += s.eta.mean - best.eta;
             rows.push(row(episodes_done, f, *v, "policy", &s));
         }
         Ok((rows, margin / self.points.len() as f64))
@@ -123,23 +114,20 @@ impl Validation {
 
     /// How many of `rows` (one measure) have an eta at least the better baseline's.
     pub fn points_ahead(&self, rows: &[ValidationRow]) -> usize {
-        rows.iter()
-            .zip(&self.best_baseline_eta)
-            .filter(|(r, best)| r.eta >= **best)
-            .count()
+        self.margins(rows).filter(Margins::eta_met).count()
     }
 
     /// How many of `rows` (one measure) meet all three targets: eta at least the better
     /// baseline's, sigma below both baselines', beta above both.
     pub fn points_all_three(&self, rows: &[ValidationRow]) -> usize {
+        self.margins(rows).filter(Margins::all_met).count()
+    }
+
+    /// The margins of `rows` (one measure, in `points` order) over the best baselines.
+    fn margins<'a>(&'a self, rows: &'a [ValidationRow]) -> impl Iterator<Item = Margins> + 'a {
         rows.iter()
-            .enumerate()
-            .filter(|(i, r)| {
-                r.eta >= self.best_baseline_eta[*i]
-                    && r.sigma < self.best_baseline_sigma[*i]
-                    && r.beta > self.best_baseline_beta[*i]
-            })
-            .count()
+            .zip(&self.best)
+            .map(|(r, best)| Margins::of(r.eta, r.sigma, r.beta, best))
     }
 
     /// Plots, per family, the mean over its points of the policy's eta minus the best
@@ -167,7 +155,7 @@ impl Validation {
                                     .iter()
                                     .position(|(pf, pv, _)| pf.key == key && *pv == r.value)
                                     .expect("rows come from these points");
-                                r.eta - self.best_baseline_eta[i]
+                                r.eta - self.best[i].eta
                             })
                             .collect();
                         let n = margins.len() as f64;

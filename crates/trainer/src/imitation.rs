@@ -5,7 +5,9 @@
 //! lead to.
 
 use crate::{scenarios, Learner, Rollout, Trainer};
-use argus_core::{Action, ActionSelection, MissionConfig, Policy, PolicyFactory, VecMission};
+use argus_core::{
+    Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
+};
 use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
 use rand::seq::SliceRandom;
 use rand::Rng as _;
@@ -105,8 +107,8 @@ impl Imitation {
         self.episodes_done >= self.config.episodes
     }
 
-    /// The mission of the round that starts after `done` imitation episodes: the trainer's
-    /// draw across its ranges, on seeds offset by [`IMITATION_SEED_OFFSET`].
+    /// The mission of the next round: the trainer's draw across its ranges, keyed by the
+    /// imitation episodes done so far, on seeds offset by [`IMITATION_SEED_OFFSET`].
     fn round_mission(&self, trainer: &Trainer) -> MissionConfig {
         let mut base = trainer.mission.clone();
         base.seed = base
@@ -136,15 +138,15 @@ impl Imitation {
         let (cross_entropy, value_loss) = self.train(trainer);
         self.episodes_done += envs as u64;
         let metrics: Vec<_> = sim.missions().iter().map(|x| x.metrics()).collect();
-        let k = metrics.len() as f64;
+        let summary = MetricsSummary::of(&metrics);
         ImitationStats {
             episodes: self.episodes_done,
             agreement,
             cross_entropy,
             value_loss,
-            eta: metrics.iter().map(|x| x.eta).sum::<f64>() / k,
-            sigma: metrics.iter().map(|x| x.sigma).sum::<f64>() / k,
-            beta: metrics.iter().map(|x| x.beta).sum::<f64>() / k,
+            eta: summary.eta.mean,
+            sigma: summary.sigma.mean,
+            beta: summary.beta.mean,
         }
     }
 

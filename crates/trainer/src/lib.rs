@@ -15,7 +15,7 @@ pub use imitation::{Imitation, ImitationConfig, ImitationStats};
 pub use net_policy::NetPolicyFactory;
 pub use scenarios::{Varied, VariedError};
 
-use argus_core::{Action, ActionSelection, MissionConfig, VecMission};
+use argus_core::{Action, ActionSelection, MetricsSummary, MissionConfig, VecMission};
 use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -369,10 +369,10 @@ impl Trainer {
             self.sim = self.episodes_sim(self.episodes_done + envs as u64);
             finished
         };
-        let k = metrics.len() as f64;
-        stats.eta = metrics.iter().map(|x| x.eta).sum::<f64>() / k;
-        stats.sigma = metrics.iter().map(|x| x.sigma).sum::<f64>() / k;
-        stats.beta = metrics.iter().map(|x| x.beta).sum::<f64>() / k;
+        let summary = MetricsSummary::of(&metrics);
+        stats.eta = summary.eta.mean;
+        stats.sigma = summary.sigma.mean;
+        stats.beta = summary.beta.mean;
         self.episodes_done += envs as u64;
         stats.episodes = self.episodes_done;
         stats.transitions_per_s = n as f64 / collected.max(1e-9);
