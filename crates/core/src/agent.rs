@@ -5,7 +5,7 @@
 //! The in-process simulator and `uav_node` drive the same type.
 
 use crate::config::MissionConfig;
-use crate::geometry::{Action, Footprint, Grid};
+use crate::geometry::{Action, Cell, Footprint, Grid};
 use crate::maps::{DeltaError, Knowledge, MapDelta, ObsParams};
 use crate::policy::{AgentView, Policy};
 use crate::rng::{uav_stream, Rng};
@@ -64,7 +64,8 @@ impl Agent {
         self.sensing.step
     }
 
-    /// Takes in this step's sensing: MC over the FOV, targets in the FOV, UAVs in range.
+    /// Takes in this step's sensing: MC over the FOV, targets in the FOV, UAVs in range (and
+    /// in the FOV, with `mu_from_fov`).
     pub fn sense(&mut self, s: &Sensing) {
         self.sensing.clone_from(s);
         let t = s.step;
@@ -72,7 +73,13 @@ impl Agent {
         for &(k, c) in &s.targets {
             self.knowledge.record_target(k, c, t);
         }
-        for &(j, c) in &s.uavs_in_range {
+        let in_fov: &[(u16, Cell)] = if self.config.mu_from_fov {
+            &s.uavs_in_fov
+        } else {
+            &[]
+        };
+        // A UAV both in range and in the FOV is recorded twice at one cell: a no-op.
+        for &(j, c) in s.uavs_in_range.iter().chain(in_fov) {
             self.knowledge.record_uav(j, c, t);
         }
     }

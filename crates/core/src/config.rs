@@ -90,6 +90,11 @@ pub struct MissionConfig {
     /// between two UAVs in range is lost at a step, at distance d_c; it falls with the square
     /// of the distance to 0 at distance 0. 0 (the default): no loss.
     pub link_loss: f64,
+    /// Whether MU also records the other UAVs in the UAV's own FOV (an extension, docs/model.md
+    /// §3.3), not only those within d_c (eq. 13). `true` (the default) changes nothing while
+    /// the FOV lies inside communication range (d_c = 10 > d_s = 5, the paper's defaults);
+    /// below that, a UAV no longer ignores the UAVs its own sensor sees.
+    pub mu_from_fov: bool,
     /// t_U: decay period of the other-UAV map.
     pub uav_decay: u32,
     /// t_T: decay period of the target map.
@@ -121,6 +126,7 @@ impl Default for MissionConfig {
             sensing_range: 5.0,
             comm_range: 10.0,
             link_loss: 0.0,
+            mu_from_fov: true,
             uav_decay: 5,
             target_decay: 8,
             crop: 21,

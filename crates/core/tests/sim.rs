@@ -278,3 +278,98 @@ fn a_separate_target_simulation_moves_the_targets_as_the_world_does() {
         assert_eq!(fed.metrics(), inside.metrics());
     }
 }
+
+/// Runs `cfg` with [`Wander`] and calls `check(mission)` after every step.
+fn run_checking(cfg: MissionConfig, mut check: impl FnMut(&Mission)) -> Mission {
+    let mut m = Mission::new(cfg).unwrap();
+    let n = m.agents().len();
+    let mut policies: Vec<Box<dyn Policy>> = (0..n).map(|_| Box::new(Wander) as _).collect();
+    let mut actions = vec![Action::STAY; n];
+    check(&m);
+    while !m.is_done() {
+        m.act(&mut policies, &mut actions);
+        m.step(&actions);
+        check(&m);
+    }
+    m
+}
+
+#[test]
+fn without_communication_mu_holds_exactly_the_uavs_seen_in_the_fov_unless_switched_off() {
+    let cfg = MissionConfig {
+        comm_range: 0.0,
+        uavs: 6,
+        ..small(21)
+    };
+    let d_s2 = cfg.sensing_range * cfg.sensing_range;
+    let mut seen = 0;
+    run_checking(cfg.clone(), |m| {
+        let t = m.world().step();
+        let cells = m.world().uav_cells();
+        for (i, a) in m.agents().iter().enumerate() {
+            // Disc FOV: the other UAVs within Euclidean d_s, from the world's truth.
+            let mut want: Vec<(u16, argus_core::Cell)> = (0..cells.len())
+                .filter(|&j| j != i && (cells[i].dist2(cells[j]) as f64) <= d_s2)
+                .map(|j| (j as u16, cells[j]))
+                .collect();
+            let mut got: Vec<(u16, argus_core::Cell)> = a
+                .knowledge()
+                .uavs()
+                .live(t)
+                .filter(|s| s.step == t)
+                .map(|s| (s.id, s.cell))
+                .collect();
+            want.sort();
+            got.sort();
+            assert_eq!(got, want, "UAV {i} at step {t}");
+            seen += want.len();
+        }
+    });
+    assert!(seen > 10, "the UAVs must meet ({seen} sightings)");
+    let off = MissionConfig {
+        mu_from_fov: false,
+        ..cfg
+    };
+    run_checking(off, |m| {
+        let t = m.world().step();
+        for a in m.agents() {
+            assert_eq!(
+                a.knowledge().uavs().live(t).count(),
+                0,
+                "the paper's MU at d_c = 0"
+            );
+        }
+    });
+}
+
+#[test]
+fn with_the_fov_inside_communication_range_mu_from_fov_changes_nothing() {
+    // small(): d_s = 3 < d_c = 7, so every UAV in a FOV is also in range.
+    let on = run_checking(small(23), |_| {});
+    let off = run_checking(
+        MissionConfig {
+            mu_from_fov: false,
+            ..small(23)
+        },
+        |_| {},
+    );
+    assert_eq!(on.metrics(), off.metrics());
+    for (a, b) in on.agents().iter().zip(off.agents()) {
+        assert_eq!(a.knowledge(), b.knowledge());
+    }
+    // With d_c below d_s the two differ.
+    let near = |mu_from_fov| MissionConfig {
+        comm_range: 2.0,
+        mu_from_fov,
+        ..small(23)
+    };
+    let (on, off) = (
+        run_checking(near(true), |_| {}),
+        run_checking(near(false), |_| {}),
+    );
+    assert!(on
+        .agents()
+        .iter()
+        .zip(off.agents())
+        .any(|(a, b)| a.knowledge().uavs() != b.knowledge().uavs()));
+}

@@ -594,3 +594,55 @@ fn a_second_live_process_for_a_taken_id_is_refused() {
         "the UAV answered the repeated sensing from cache"
     );
 }
+
+#[test]
+fn below_the_sensing_range_the_distributed_maps_equal_the_in_process_maps_step_by_step() {
+    // d_c = 2 < d_s = 5: MU takes UAVs from the FOV as well as from range (`mu_from_fov`);
+    // the wire carries both lists, so every UAV process must hold the in-process agent's maps.
+    let cfg = MissionConfig {
+        steps: 80,
+        seed: 8,
+        uavs: 8,
+        comm_range: 2.0,
+        ..MissionConfig::default()
+    };
+    let spec = PolicySpec::Pamts;
+    let mut mission = Mission::new(cfg.clone()).unwrap();
+    let mut policies: Vec<_> = (0..cfg.uavs as u16).map(|i| spec.build(&cfg, i)).collect();
+    let mut actions = vec![argus_core::Action::STAY; cfg.uavs as usize];
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
+    let mut uavs: Vec<UavRuntime> = (0..cfg.uavs as u16)
+        .map(|i| UavRuntime::new(cfg.clone(), MISSION, i, 1, spec.build(&cfg, i)))
+        .collect();
+    let mut fov_only = 0;
+    loop {
+        let t = world.step();
+        for (msg, u) in world.sensing().into_iter().zip(&mut uavs) {
+            fov_only += msg.uavs_in_fov.len() - msg.uavs_in_range.len();
+            let tiles = u.on_sensing(msg).unwrap();
+            world.on_tiles(tiles).unwrap();
+        }
+        let inboxes: Vec<_> = (0..cfg.uavs as u16).map(|r| world.relay_for(r)).collect();
+        let mut moves = vec![];
+        for (inbox, u) in inboxes.into_iter().zip(&mut uavs) {
+            moves.push(u.on_inbox(inbox).unwrap());
+        }
+        for (u, a) in uavs.iter().zip(mission.agents()) {
+            assert_eq!(u.agent().knowledge(), a.knowledge(), "step {t}");
+        }
+        if world.is_done() {
+            break;
+        }
+        for m in moves {
+            world.on_action(m).unwrap();
+        }
+        world.advance();
+        mission.act(&mut policies, &mut actions);
+        mission.step(&actions);
+    }
+    assert!(mission.is_done());
+    assert!(
+        fov_only > 10,
+        "UAVs must meet in a FOV out of range ({fov_only})"
+    );
+}
