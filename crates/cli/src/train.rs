@@ -127,6 +127,18 @@ pub struct TrainArgs {
     /// Probability that a move played during imitation is the student's own sample.
     #[arg(long, default_value_t = 0.5)]
     pub imitate_student_share: f64,
+    /// Kickstarting (off by default): during PPO the policy loss also pulls towards this
+    /// baseline's moves, by cross-entropy weighted --kickstart-weight at the first PPO episode
+    /// and falling linearly to 0 over --kickstart-episodes. Comes from the checkpoint when
+    /// resuming.
+    #[arg(long, value_name = "POLICY")]
+    pub kickstart: Option<PolicySpec>,
+    /// Weight of the kickstarting cross-entropy at the first PPO episode.
+    #[arg(long, default_value_t = 1.0)]
+    pub kickstart_weight: f64,
+    /// PPO episodes over which the kickstarting weight falls to 0.
+    #[arg(long, default_value_t = 1000)]
+    pub kickstart_episodes: u64,
     /// Mission of the training episodes; its seed is offset by 1,000,000.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -151,6 +163,12 @@ pub struct LogRow {
     pub clip_fraction: f64,
     /// Mean policy entropy.
     pub entropy: f64,
+    /// Mean kickstarting weight (0 without a teacher).
+    #[serde(default)]
+    pub teacher_weight: f64,
+    /// Mean cross-entropy of the teacher's moves under the policy.
+    #[serde(default)]
+    pub teacher_cross_entropy: f64,
     /// Mean eta of the training episodes.
     pub eta: f64,
     /// Mean sigma of the training episodes.
@@ -196,6 +214,13 @@ fn ppo_config(a: &TrainArgs) -> PpoConfig {
         normalize_advantages: a.normalize_advantages,
         reward_scale: a.reward_scale,
         seed: a.train_seed,
+        teacher: a.kickstart.map(|t| t.name().to_owned()),
+        teacher_weight: if a.kickstart.is_some() {
+            a.kickstart_weight
+        } else {
+            0.0
+        },
+        teacher_episodes: a.kickstart_episodes,
     }
 }
 
@@ -218,6 +243,8 @@ fn summarise(window: &[UpdateStats], wall_s: f64) -> LogRow {
         approx_kl: avg(|s| s.approx_kl),
         clip_fraction: avg(|s| s.clip_fraction),
         entropy: avg(|s| s.entropy),
+        teacher_weight: avg(|s| s.teacher_weight),
+        teacher_cross_entropy: avg(|s| s.teacher_cross_entropy),
         eta: avg(|s| s.eta),
         sigma: avg(|s| s.sigma),
         beta: avg(|s| s.beta),
@@ -404,6 +431,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if args.resume && !args.vary.is_empty() {
         bail!("--vary comes from the checkpoint when resuming; leave it out");
     }
+    if args.resume && args.kickstart.is_some() {
+        bail!("--kickstart comes from the checkpoint when resuming; leave it out");
+    }
     let mut trainer = if args.resume {
         Trainer::resume(&checkpoint, Some(args.episodes))?
     } else {
@@ -412,6 +442,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         let vary = args.vary.iter().flatten().cloned().collect();
         Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
+    if let Some(name) = trainer.ppo.teacher.clone() {
+        let teacher: PolicySpec = name
+            .parse()
+            .map_err(|e| anyhow::anyhow!("the checkpoint's kickstarting teacher: {e}"))?;
+        trainer.set_teacher(Box::new(teacher));
+    }
     if !args.resume {
         let commit = std::process::Command::new("git")
             .args(["rev-parse", "HEAD"])
@@ -512,12 +548,18 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         if done >= next_log || trainer.is_done() {
             let row = summarise(&window, started.elapsed().as_secs_f64());
             window.clear();
-            let line = format!(
+            let mut line = format!(
                 "ep {:>5}  return {:>8.2} (var {:>8.2})  pl {:>8.4}  vl {:>8.3}  kl {:.5}  clip {:.3}  ent {:.3}  eta {:.3} sigma {:.3} beta {:.3}  {:.0} grad/s",
                 row.episodes, row.return_mean, row.return_var, row.policy_loss, row.value_loss,
                 row.approx_kl, row.clip_fraction, row.entropy, row.eta, row.sigma, row.beta,
                 row.gradients_per_s
             );
+            if row.teacher_weight > 0.0 {
+                line += &format!(
+                    "  teacher {:.3} (ce {:.3})",
+                    row.teacher_weight, row.teacher_cross_entropy
+                );
+            }
             // A hidden bar (no terminal) drops println: print directly then.
             if bar.is_hidden() {
                 println!("{line}");

@@ -599,6 +599,71 @@ fn train_imitates_a_baseline_before_ppo() {
 }
 
 #[test]
+fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
+    let run = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train_kickstart");
+    let _ = std::fs::remove_dir_all(&run);
+    let dir = run.to_str().unwrap();
+    let train = |extra: &str| {
+        let mut args = words(
+            "train --log-every 1 --checkpoint-every 1 --set steps=10 --set uavs=2 \
+             --eval-episodes 1 --validate-every 0",
+        );
+        args.extend(["--out", dir]);
+        args.extend(words(extra));
+        argus(&args)
+    };
+    let o = train("--episodes 2 --kickstart pamts --kickstart-weight 0.8 --kickstart-episodes 4");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let column = |name: &str| -> Vec<f64> {
+        let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
+        let mut lines = log.lines();
+        let at = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == name)
+            .unwrap_or_else(|| panic!("no {name} in {log}"));
+        lines
+            .map(|l| l.split(',').nth(at).unwrap().parse().unwrap())
+            .collect()
+    };
+    let w = column("teacher_weight");
+    assert!(
+        (w[0] - 0.8).abs() < 1e-9 && (w[1] - 0.6).abs() < 1e-9,
+        "{w:?}"
+    );
+    assert!(column("teacher_cross_entropy").iter().all(|&c| c > 0.0));
+    // The teacher and its schedule come from the checkpoint.
+    let o = train("--episodes 5 --resume");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let w = column("teacher_weight");
+    assert_eq!(w.len(), 5);
+    assert!(
+        (w[2] - 0.4).abs() < 1e-9 && (w[3] - 0.2).abs() < 1e-9 && w[4] == 0.0,
+        "{w:?}"
+    );
+    for (extra, needle) in [
+        (
+            "--episodes 6 --resume --kickstart pamts",
+            "comes from the checkpoint",
+        ),
+        (
+            "--episodes 2 --force --kickstart pamts --kickstart-weight=-1",
+            "`teacher_weight` = -1",
+        ),
+        (
+            "--episodes 2 --force --kickstart pamts --kickstart-episodes 0",
+            "`teacher_episodes` = 0",
+        ),
+    ] {
+        let o = train(extra);
+        assert!(!o.status.success(), "{extra} accepted");
+        assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&run).unwrap();
+}
+
+#[test]
 fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
     let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("average");
     let _ = std::fs::remove_dir_all(&base);

@@ -4,7 +4,7 @@
 //! student's own, so that it also learns the teacher's answer in the states its own mistakes
 //! lead to.
 
-use crate::{scenarios, Learner, Rollout, Trainer};
+use crate::{add_cross_entropy, scenarios, teacher_policies, Learner, Rollout, Trainer};
 use argus_core::{
     Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
 };
@@ -128,12 +128,7 @@ impl Imitation {
             .min((self.config.episodes - self.episodes_done) as usize);
         let mut sim = VecMission::new(self.round_mission(trainer), envs)
             .expect("the trainer validated its mission and ranges");
-        let m = sim.config().uavs as usize;
-        let mut teachers: Vec<Box<dyn Policy>> = sim
-            .missions()
-            .iter()
-            .flat_map(|mission| (0..m as u16).map(|i| teacher.build(mission.config(), i)))
-            .collect();
+        let mut teachers = teacher_policies(&sim, teacher);
         let agreement = collect(&mut sim, &mut teachers, trainer, self.config.student_share);
         let (cross_entropy, value_loss) = self.train(trainer);
         self.episodes_done += envs as u64;
@@ -238,18 +233,11 @@ impl Learner {
         self.d_out.resize(n * ACTIONS, 0.0);
         let inv = 1.0 / n as f32;
         let mut loss = 0.0;
+        self.d_out.fill(0.0);
         for (j, &k) in idx.iter().enumerate() {
-            let a = buf.actions[k] as usize;
             let p = &self.probs[j * ACTIONS..(j + 1) * ACTIONS];
-            loss -= f64::from(p[a].max(f32::MIN_POSITIVE).ln());
-            // d(-ln p_a)/d logit_i = p_i - 1[i = a].
-            for (i, (d, &pi)) in self.d_out[j * ACTIONS..(j + 1) * ACTIONS]
-                .iter_mut()
-                .zip(p)
-                .enumerate()
-            {
-                *d = (pi - f32::from(u8::from(i == a))) * inv;
-            }
+            let d = &mut self.d_out[j * ACTIONS..(j + 1) * ACTIONS];
+            loss += f64::from(add_cross_entropy(p, buf.actions[k] as usize, inv, d));
         }
         grad.fill_zero();
         net.backward(&self.obs, &self.d_out, &mut self.ws, grad);

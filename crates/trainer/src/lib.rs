@@ -15,7 +15,9 @@ pub use imitation::{Imitation, ImitationConfig, ImitationStats};
 pub use net_policy::NetPolicyFactory;
 pub use scenarios::{Varied, VariedError};
 
-use argus_core::{Action, ActionSelection, MetricsSummary, MissionConfig, VecMission};
+use argus_core::{
+    Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
+};
 use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -57,6 +59,17 @@ pub struct PpoConfig {
     pub reward_scale: f64,
     /// Seed of the trainer's own stream (initial weights, action sampling, shuffling).
     pub seed: u64,
+    /// Kickstarting (off by default, docs/model.md §8): the name of the baseline whose moves
+    /// the policy loss also pulls towards, by cross-entropy. The caller supplies the policy
+    /// itself ([`Trainer::set_teacher`]).
+    #[serde(default)]
+    pub teacher: Option<String>,
+    /// Weight of that cross-entropy at the first PPO episode.
+    #[serde(default)]
+    pub teacher_weight: f64,
+    /// PPO episodes over which the weight falls linearly to 0.
+    #[serde(default)]
+    pub teacher_episodes: u64,
 }
 
 fn paper_gae_lambda() -> f64 {
@@ -80,6 +93,9 @@ impl Default for PpoConfig {
             normalize_advantages: false,
             reward_scale: 1.0,
             seed: 0,
+            teacher: None,
+            teacher_weight: 0.0,
+            teacher_episodes: 0,
         }
     }
 }
@@ -137,7 +153,38 @@ impl PpoConfig {
         if !(self.reward_scale > 0.0 && self.reward_scale.is_finite()) {
             return err("reward_scale", self.reward_scale.to_string(), "must be > 0");
         }
+        if !(self.teacher_weight >= 0.0 && self.teacher_weight.is_finite()) {
+            return err(
+                "teacher_weight",
+                self.teacher_weight.to_string(),
+                "must be a finite number >= 0",
+            );
+        }
+        if self.teacher_weight > 0.0 && self.teacher.is_none() {
+            return err(
+                "teacher",
+                "none".into(),
+                "must name a baseline when teacher_weight > 0",
+            );
+        }
+        if self.teacher_weight > 0.0 && self.teacher_episodes == 0 {
+            return err(
+                "teacher_episodes",
+                self.teacher_episodes.to_string(),
+                "must be >= 1 when teacher_weight > 0",
+            );
+        }
         Ok(())
+    }
+
+    /// The kickstarting weight of the update that starts after `episodes_done` PPO episodes:
+    /// `teacher_weight * max(0, 1 - episodes_done / teacher_episodes)`, 0 without a teacher.
+    pub fn teacher_weight_at(&self, episodes_done: u64) -> f64 {
+        if self.teacher.is_none() || self.teacher_episodes == 0 {
+            return 0.0;
+        }
+        let left = 1.0 - episodes_done as f64 / self.teacher_episodes as f64;
+        self.teacher_weight * left.max(0.0)
     }
 }
 
@@ -192,6 +239,13 @@ pub struct UpdateStats {
     pub clip_fraction: f64,
     /// Mean policy entropy (nats).
     pub entropy: f64,
+    /// Kickstarting weight of this update (0 without a teacher).
+    #[serde(default)]
+    pub teacher_weight: f64,
+    /// Mean cross-entropy of the teacher's moves under the policy, over the policy
+    /// minibatches (0 when the weight is 0).
+    #[serde(default)]
+    pub teacher_cross_entropy: f64,
     /// Environment transitions (UAV-steps) collected per second of this update.
     pub transitions_per_s: f64,
     /// Sample-gradients (both nets) per second of the optimisation phase.
@@ -225,6 +279,7 @@ pub struct Trainer {
     sim: VecMission,
     episodes_done: u64,
     buf: Rollout,
+    teacher: Option<Box<dyn PolicyFactory + Send>>,
 }
 
 /// Everything one update collects.
@@ -237,6 +292,10 @@ struct Rollout {
     values: Vec<f32>,
     returns: Vec<f32>,
     advantages: Vec<f32>,
+    /// The teacher's move in each state (kickstarting; empty without).
+    labels: Vec<u8>,
+    /// The kickstarting weight these labels carry.
+    teacher_weight: f64,
 }
 
 impl Rollout {
@@ -245,6 +304,8 @@ impl Rollout {
         self.obs.resize((steps + 1) * b * IN_LEN, 0.0);
         self.actions.clear();
         self.logp.clear();
+        self.labels.clear();
+        self.teacher_weight = 0.0;
         self.rewards.resize(steps * b, 0.0);
     }
 
@@ -324,7 +385,14 @@ impl Trainer {
             sim,
             episodes_done: 0,
             buf: Rollout::default(),
+            teacher: None,
         })
+    }
+
+    /// The policy whose moves kickstarting pulls towards ([`PpoConfig::teacher`]); needed
+    /// before the first update while [`PpoConfig::teacher_weight_at`] is above 0.
+    pub fn set_teacher(&mut self, teacher: Box<dyn PolicyFactory + Send>) {
+        self.teacher = Some(teacher);
     }
 
     /// Episodes trained so far.
@@ -393,12 +461,28 @@ impl Trainer {
         let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
         buf.start(steps, b);
+        let weight = self.ppo.teacher_weight_at(self.episodes_done);
+        let mut teachers = if weight > 0.0 {
+            let factory = self
+                .teacher
+                .as_deref()
+                .expect("Trainer::set_teacher before training with a teacher weight");
+            buf.teacher_weight = weight;
+            teacher_policies(&self.sim, factory)
+        } else {
+            Vec::new()
+        };
+        let mut labels = vec![Action::STAY; b];
         let mut ws = Workspace::default();
         let mut probs = vec![0.0; b * ACTIONS];
         let mut actions = vec![Action::STAY; b];
         for t in 0..steps {
             let obs = &mut buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
             self.sim.observe(obs);
+            if !teachers.is_empty() {
+                self.sim.act_with(&mut teachers, &mut labels);
+                buf.labels.extend(labels.iter().map(|a| a.index() as u8));
+            }
             self.policy.forward(obs, b, &mut ws);
             softmax(ws.output(), ACTIONS, &mut probs);
             for (i, p) in probs.chunks_exact(ACTIONS).enumerate() {
@@ -464,6 +548,7 @@ impl Trainer {
                     stats.approx_kl += p.kl;
                     stats.clip_fraction += p.clipped;
                     stats.entropy += p.entropy;
+                    stats.teacher_cross_entropy += p.teacher_ce;
                     pol_batches += 1;
                     samples += idx.len();
                 }
@@ -478,6 +563,8 @@ impl Trainer {
         stats.approx_kl /= pb;
         stats.clip_fraction /= samples.max(1) as f64;
         stats.entropy /= pb;
+        stats.teacher_cross_entropy /= pb;
+        stats.teacher_weight = self.buf.teacher_weight;
         stats.value_loss /= val_batches.max(1) as f64;
         stats
     }
@@ -562,6 +649,29 @@ struct PolicyStep {
     /// Clipped samples (a count; normalised by the caller).
     clipped: f64,
     entropy: f64,
+    /// Mean cross-entropy of the teacher's moves (0 without labels).
+    teacher_ce: f64,
+}
+
+/// One policy per UAV of every slot of `sim`, from `factory` (sample `e * M + i`).
+pub(crate) fn teacher_policies(
+    sim: &VecMission,
+    factory: &dyn PolicyFactory,
+) -> Vec<Box<dyn Policy>> {
+    let m = sim.config().uavs as usize;
+    sim.missions()
+        .iter()
+        .flat_map(|mission| (0..m as u16).map(|i| factory.build(mission.config(), i)))
+        .collect()
+}
+
+/// Adds `scale` times the gradient of `-ln p[action]` with respect to the logits,
+/// `p_i - 1[i = action]`, to `d_logits`; returns `-ln p[action]`.
+pub(crate) fn add_cross_entropy(p: &[f32], action: usize, scale: f32, d_logits: &mut [f32]) -> f32 {
+    for (i, (d, &pi)) in d_logits.iter_mut().zip(p).enumerate() {
+        *d += scale * (pi - f32::from(u8::from(i == action)));
+    }
+    -p[action].max(f32::MIN_POSITIVE).ln()
 }
 
 impl Learner {
@@ -596,6 +706,12 @@ impl Learner {
             kl: 0.0,
             clipped: 0.0,
             entropy: 0.0,
+            teacher_ce: 0.0,
+        };
+        let w = if buf.labels.is_empty() {
+            0.0
+        } else {
+            buf.teacher_weight as f32
         };
         for (j, &k) in idx.iter().enumerate() {
             let p = &self.probs[j * ACTIONS..(j + 1) * ACTIONS];
@@ -609,6 +725,10 @@ impl Learner {
                 ppo.entropy as f32,
                 d,
             );
+            if w > 0.0 {
+                let ce = add_cross_entropy(p, buf.labels[k] as usize, w, d);
+                s.teacher_ce += f64::from(ce);
+            }
             for di in d.iter_mut() {
                 *di *= inv;
             }
@@ -626,6 +746,7 @@ impl Learner {
             kl: s.kl / nf,
             clipped: s.clipped,
             entropy: s.entropy / nf,
+            teacher_ce: s.teacher_ce / nf,
         }
     }
 
