@@ -127,6 +127,11 @@ pub struct TrainArgs {
     /// Probability that a move played during imitation is the student's own sample.
     #[arg(long, default_value_t = 0.5)]
     pub imitate_student_share: f64,
+    /// Warm start from the policy and value weights of a trainer checkpoint (a run's
+    /// checkpoint or an `argus average` output); the optimisers, settings and episode count
+    /// start afresh. Not with --resume or --imitate.
+    #[arg(long, value_name = "CHECKPOINT")]
+    pub init: Option<PathBuf>,
     /// Kickstarting (off by default): during PPO the policy loss also pulls towards this
     /// baseline's moves, by cross-entropy weighted --kickstart-weight at the first PPO episode
     /// and falling linearly to 0 over --kickstart-episodes. Comes from the checkpoint when
@@ -404,6 +409,17 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             args.checkpoint_every
         );
     }
+    if let Some(init) = &args.init {
+        if args.resume || args.imitate.is_some() {
+            bail!("--init starts a fresh run's nets; leave out --resume and --imitate");
+        }
+        if !init.is_file() || init.starts_with(&args.out) {
+            bail!(
+                "--init {}: must be a checkpoint file outside --out",
+                init.display()
+            );
+        }
+    }
     let mut imitation = match args.imitate {
         Some(_) if args.resume => {
             bail!("--imitate runs before PPO on a fresh run only; leave it out when resuming")
@@ -442,6 +458,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         let vary = args.vary.iter().flatten().cloned().collect();
         Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
+    if let Some(init) = &args.init {
+        trainer.start_from(init)?;
+    }
     if let Some(name) = trainer.ppo.teacher.clone() {
         let teacher: PolicySpec = name
             .parse()
@@ -462,6 +481,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             "vary": trainer.vary,
             "ppo": trainer.ppo,
             "imitation": imitation.as_ref().map(|(_, phase)| &phase.config),
+            "init": args.init,
         });
         std::fs::write(
             args.out.join("run.json"),

@@ -642,7 +642,20 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
         (w[2] - 0.4).abs() < 1e-9 && (w[3] - 0.2).abs() < 1e-9 && w[4] == 0.0,
         "{w:?}"
     );
+    // A warm start from that run's checkpoint, in a run of its own.
+    let saved = run.with_file_name("train_kickstart_start.safetensors");
+    std::fs::copy(run.join("checkpoint.safetensors"), &saved).unwrap();
+    let init = format!("--episodes 1 --force --init {}", saved.display());
+    let o = train(&init);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["init"], saved.to_str().unwrap());
+    let resumed = format!("--episodes 2 --resume --init {}", saved.display());
+    let inside = format!("--episodes 1 --force --init {dir}/checkpoint.safetensors");
     for (extra, needle) in [
+        (resumed.as_str(), "leave out --resume"),
+        (inside.as_str(), "outside --out"),
         (
             "--episodes 6 --resume --kickstart pamts",
             "comes from the checkpoint",

@@ -150,4 +150,14 @@ impl Trainer {
         t.sim = t.episodes_sim(state.episodes_done);
         Ok(t)
     }
+
+    /// Starts this (fresh) trainer's nets from the policy and value weights of the checkpoint
+    /// at `path` (a warm start; its optimiser state, settings and progress are not taken).
+    pub fn start_from(&mut self, path: &Path) -> Result<(), TrainError> {
+        let data = std::fs::read(path).map_err(|e| err(path, e))?;
+        let st = SafeTensors::deserialize(&data).map_err(|e| err(path, e))?;
+        self.policy = read_net(&st, "policy", ACTIONS, path)?;
+        self.value = read_net(&st, "value", 1, path)?;
+        Ok(())
+    }
 }

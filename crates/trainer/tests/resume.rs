@@ -140,3 +140,34 @@ fn a_range_that_gives_invalid_missions_is_refused() {
         .to_string();
     assert!(e.contains("--vary 9=12..100000"), "{e}");
 }
+
+#[test]
+fn a_warm_start_takes_the_nets_and_nothing_else() {
+    let (m, p) = small();
+    let mut a = Trainer::new(m.clone(), p.clone()).unwrap();
+    a.update();
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("warm_start");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.safetensors");
+    a.save(&path).unwrap();
+    let other = PpoConfig {
+        seed: 11,
+        lr_policy: 1e-4,
+        ..p
+    };
+    let mut b = Trainer::new(m, other.clone()).unwrap();
+    assert_ne!(b.policy, a.policy);
+    b.start_from(&path).unwrap();
+    assert_eq!(b.policy, a.policy);
+    assert_eq!(b.value, a.value);
+    assert_eq!(b.episodes_done(), 0);
+    assert_eq!(b.ppo, other, "the settings are the new run's");
+    let before = b.policy.clone();
+    b.update();
+    assert_ne!(b.policy, before);
+    let missing = b.start_from(&dir.join("none.safetensors")).unwrap_err();
+    assert!(
+        missing.to_string().contains("none.safetensors"),
+        "{missing}"
+    );
+}
