@@ -88,7 +88,9 @@ impl Agent {
     /// rows): the relay learns what it merged from the deliveries it acknowledged.
     pub fn publish(&mut self, out: &mut MapDelta) {
         let t = self.sensing.step;
-        self.knowledge.sensed_since(self.id, self.published, t, out);
+        let (since, centre) = (self.published, self.sensing.cell);
+        self.knowledge
+            .sensed_fov_since(self.id, since, t, &self.footprint, centre, out);
         self.published = out.version;
     }
 

@@ -335,9 +335,29 @@ impl SightingTable {
         since: u32,
         t: u32,
         keep: impl Fn(u32) -> bool,
+        f: impl FnMut(Sighting),
+    ) {
+        self.for_each_in_rows(since, t, self.window, keep, f);
+    }
+
+    /// Calls `f` with every sighting younger than `ages` steps at step `t` (of age
+    /// `0..ages.min(window)`), newest step first: what a decay period of `ages` can read.
+    #[inline]
+    pub fn for_each_younger(&self, t: u32, ages: u32, f: impl FnMut(Sighting)) {
+        self.for_each_in_rows(0, t, ages.min(self.window), |_| true, f);
+    }
+
+    /// The live rows of age below `ages` changed after `since` whose version `keep` accepts.
+    #[inline]
+    fn for_each_in_rows(
+        &self,
+        since: u32,
+        t: u32,
+        ages: u32,
+        keep: impl Fn(u32) -> bool,
         mut f: impl FnMut(Sighting),
     ) {
-        let rows = self.window.min(t + 1);
+        let rows = ages.min(t + 1);
         let mut r = (t % self.window) as usize;
         for age in 0..rows {
             let step = t - age;
@@ -667,6 +687,96 @@ impl Knowledge {
         self.delta_where(from, since, t, out, |v| v % 2 == 1, newer);
     }
 
+    /// [`Self::sensed_since`] for a UAV whose sensing at step `t` observed `footprint` around
+    /// `centre` (its [`Self::observe_fov`] of the step). When the last publish was at step
+    /// `t - 1`, the cells it selects are exactly that FOV's (no merge has brought a stamp of
+    /// `t + 1`), so the tiles' masks come from the FOV's runs instead of a scan of the tiles;
+    /// otherwise, and for a FOV wider than 64 tiles, it is [`Self::sensed_since`]. Debug
+    /// builds check that both give the same delta.
+    pub fn sensed_fov_since(
+        &self,
+        from: u16,
+        since: u32,
+        t: u32,
+        footprint: &Footprint,
+        centre: Cell,
+        out: &mut MapDelta,
+    ) {
+        if since == 0
+            || since != sense_version(t.wrapping_sub(1))
+            || !self.fov_masks(footprint, centre, t, out)
+        {
+            self.sensed_since(from, since, t, out);
+            return;
+        }
+        out.from = from;
+        out.step = t;
+        out.version = self.version();
+        let keep = |v: u32| v % 2 == 1;
+        self.uavs
+            .for_each_changed_where(since, t, keep, |s| out.uav_sightings.push(s));
+        self.targets
+            .for_each_changed_where(since, t, keep, |s| out.target_sightings.push(s));
+        debug_assert_eq!(
+            {
+                let mut slow = MapDelta::default();
+                self.sensed_since(from, since, t, &mut slow);
+                slow
+            },
+            *out,
+            "the FOV's delta is the scan's"
+        );
+    }
+
+    /// Clears `out` and writes the tiles of the FOV around `centre` in id order, each with the
+    /// mask of its FOV cells and their stamps (`t + 1`); false (and `out` to be rewritten) if
+    /// a band of tiles is wider than 64.
+    fn fov_masks(&self, footprint: &Footprint, centre: Cell, t: u32, out: &mut MapDelta) -> bool {
+        out.clear();
+        let stamp = (t + 1).min(u32::from(u16::MAX)) as u16;
+        let tiles_y = self.layout.tiles_y as usize;
+        // Tile columns from `first_ty` on: every run starts at or after this column.
+        let first_ty = ((centre.y - footprint.radius).max(0) / TILE) as usize;
+        let mut band = [0 as CellMask; 64];
+        let (mut tx, mut last_ty) = (-1i32, 0usize);
+        let flush = |tx: i32, last_ty: usize, band: &mut [CellMask; 64], out: &mut MapDelta| {
+            for ty in first_ty..=last_ty {
+                let mask = std::mem::take(&mut band[ty - first_ty]);
+                if mask != 0 {
+                    out.tile_ids.push((tx as usize * tiles_y + ty) as u32);
+                    out.tile_masks.push(mask);
+                    let n = out.stamps.len() + mask.count_ones() as usize;
+                    out.stamps.resize(n, stamp);
+                }
+            }
+        };
+        for (x, lo, hi) in footprint.runs(self.layout.grid, centre) {
+            if x / TILE != tx {
+                if tx >= 0 {
+                    flush(tx, last_ty, &mut band, out);
+                }
+                (tx, last_ty) = (x / TILE, first_ty);
+            }
+            let row = (x % TILE * TILE) as u32;
+            let mut y = lo;
+            while y < hi {
+                let ty = (y / TILE) as usize;
+                if ty - first_ty >= band.len() {
+                    return false;
+                }
+                let end = hi.min((ty as i32 + 1) * TILE);
+                let run: CellMask = (1 << (end - y)) - 1;
+                band[ty - first_ty] |= run << (row + (y % TILE) as u32);
+                last_ty = last_ty.max(ty);
+                y = end;
+            }
+        }
+        if tx >= 0 {
+            flush(tx, last_ty, &mut band, out);
+        }
+        true
+    }
+
     /// The tiles and rows with a version above `since` that `keep` accepts; of each tile the
     /// cells with a stamp of at least `newer`.
     fn delta_where(
@@ -831,16 +941,24 @@ impl Knowledge {
             let (k, l) = (cell.x - centre.x + half, cell.y - centre.y + half);
             (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
         };
-        self.uavs.for_each_changed(0, t, |s| {
+        // Rows come newest first, one step each: the decayed value changes once per row.
+        let mut value = ((u32::MAX, 0), 0.0);
+        let mut row_value = |step: u32, period: u32| {
+            if value.0 != (step, period) {
+                value = ((step, period), decayed(t, step, period));
+            }
+            value.1
+        };
+        self.uavs.for_each_younger(t, p.uav_decay, |s| {
             if s.id != own {
                 if let Some(i) = index(s.cell) {
-                    o3[i] = o3[i].max(decayed(t, s.step, p.uav_decay));
+                    o3[i] = o3[i].max(row_value(s.step, p.uav_decay));
                 }
             }
         });
-        self.targets.for_each_changed(0, t, |s| {
+        self.targets.for_each_younger(t, p.target_decay, |s| {
             if let Some(i) = index(s.cell) {
-                o4[i] = o4[i].max(decayed(t, s.step, p.target_decay));
+                o4[i] = o4[i].max(row_value(s.step, p.target_decay));
             }
         });
     }
@@ -932,5 +1050,39 @@ impl ObsParams {
             uav_decay: cfg.uav_decay,
             target_decay: cfg.target_decay,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::FovShape;
+
+    #[test]
+    fn the_fov_masks_are_the_cells_a_scan_finds() {
+        let mut checked = 0;
+        for (length, width) in [(50, 50), (13, 19), (1, 1), (8, 64), (100, 7)] {
+            let grid = Grid { length, width };
+            for shape in [FovShape::Disc, FovShape::Square] {
+                for range in [0.0, 1.0, 3.5, 5.0, 12.0] {
+                    let fp = Footprint::new(shape, range);
+                    for i in (0..grid.cells()).step_by(7) {
+                        let centre = grid.cell(i);
+                        let t = 9;
+                        let mut k = Knowledge::new(grid, 1, 1, 11);
+                        k.observe_fov(&fp, centre, t);
+                        let mut scan = MapDelta::default();
+                        k.sensed_since(0, sense_version(t - 1), t, &mut scan);
+                        let mut fast = MapDelta::default();
+                        assert!(k.fov_masks(&fp, centre, t, &mut fast));
+                        assert_eq!(fast.tile_ids, scan.tile_ids, "{grid:?} {centre:?} {range}");
+                        assert_eq!(fast.tile_masks, scan.tile_masks);
+                        assert_eq!(fast.stamps, scan.stamps);
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 1000, "{checked}");
     }
 }

@@ -260,3 +260,40 @@ fn the_relay_refuses_foreign_and_future_deltas() {
     relay.deliver(0, 1, &mut out);
     assert_eq!(out.tile_ids, d.tile_ids, "forgotten: everything again");
 }
+
+proptest! {
+    /// A UAV that walks, senses and merges a peer's maps every step publishes the same delta
+    /// through the FOV's masks as through the scan of its tiles.
+    #[test]
+    fn the_published_delta_from_the_fov_equals_the_scan(
+        length in 1..40i32,
+        width in 1..40i32,
+        square in any::<bool>(),
+        range in 0.0..9.0f64,
+        walk in prop::collection::vec((-1..=1i32, -1..=1i32, any::<bool>()), 1..30),
+    ) {
+        let grid = Grid { length, width };
+        let shape = if square { FovShape::Square } else { FovShape::Disc };
+        let fp = Footprint::new(shape, range);
+        let (mut me, mut peer) = (Knowledge::new(grid, 2, 1, 11), Knowledge::new(grid, 2, 1, 11));
+        let (mut at, mut other) = (Cell::new(0, 0), Cell::new(length - 1, width - 1));
+        let (mut published, mut fast, mut scan, mut full) =
+            (0, MapDelta::default(), MapDelta::default(), MapDelta::default());
+        for (t, &(dx, dy, meet)) in walk.iter().enumerate() {
+            let t = t as u32;
+            at = Cell::new((at.x + dx).clamp(0, length - 1), (at.y + dy).clamp(0, width - 1));
+            other = Cell::new((other.x - dx).clamp(0, length - 1), (other.y + dy).clamp(0, width - 1));
+            me.observe_fov(&fp, at, t);
+            me.record_uav(1, other, t);
+            peer.observe_fov(&fp, other, t);
+            me.sensed_fov_since(0, published, t, &fp, at, &mut fast);
+            me.sensed_since(0, published, t, &mut scan);
+            prop_assert_eq!(&fast, &scan);
+            published = fast.version;
+            if meet {
+                peer.delta_since(1, 0, t, &mut full);
+                me.merge(&full, t).unwrap();
+            }
+        }
+    }
+}
