@@ -711,12 +711,15 @@ impl Knowledge {
         }
         out.from = from;
         out.step = t;
-        out.version = self.version();
+        // The FOV's tiles carry this step's sense version, and no merge of step t came yet.
+        out.version = sense_version(t);
+        // Sensing at t records sightings of step t only: of the rows, only step t's can carry
+        // a sense version above the last publish's.
         let keep = |v: u32| v % 2 == 1;
         self.uavs
-            .for_each_changed_where(since, t, keep, |s| out.uav_sightings.push(s));
+            .for_each_in_rows(since, t, 1, keep, |s| out.uav_sightings.push(s));
         self.targets
-            .for_each_changed_where(since, t, keep, |s| out.target_sightings.push(s));
+            .for_each_in_rows(since, t, 1, keep, |s| out.target_sightings.push(s));
         debug_assert_eq!(
             {
                 let mut slow = MapDelta::default();
