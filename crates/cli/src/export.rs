@@ -82,6 +82,9 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     // The imitation warm start, if the run had one (run.json; `null` otherwise).
     let imitation = run_info["imitation"].clone();
     let imitation_text = imitation.to_string();
+    // The checkpoint the run's nets started from (`--init`), if any.
+    let init = run_info["init"].clone();
+    let init_text = init.to_string();
     if let Some(dir) = out.parent() {
         std::fs::create_dir_all(dir)?;
     }
@@ -94,6 +97,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             ("argus.mission_seed", &mission_seed),
             ("argus.vary", &vary),
             ("argus.imitation", &imitation_text),
+            ("argus.init", &init_text),
             ("argus.commit", &commit),
         ],
     )?;
@@ -112,6 +116,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         "scenario": trainer.mission,
         "vary": trainer.vary,
         "imitation": imitation,
+        "init": init,
         "ppo": trainer.ppo,
         "episodes": trainer.episodes_done(),
         "training_wall_s": wall,

@@ -651,6 +651,11 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
     let info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(info["init"], saved.to_str().unwrap());
+    let o = argus(&["export", "--run", dir, "--eval-episodes", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
+    assert_eq!(meta["init"], saved.to_str().unwrap(), "{meta}");
     let resumed = format!("--episodes 2 --resume --init {}", saved.display());
     let inside = format!("--episodes 1 --force --init {dir}/checkpoint.safetensors");
     for (extra, needle) in [
