@@ -265,7 +265,23 @@ fn a_killed_world_node_leaves_a_readable_report_and_recording() {
     assert!(!out.status.success());
     let r = read_report(&dir);
     assert!(!r.complete);
-    assert!(r.steps_run > 0 && r.steps_run <= 600, "{}", r.steps_run);
+    // The kill lands once mission.sh has seen step 600 in the world's log (it polls every
+    // 20 ms), and the report is checkpointed every 500 ms: it holds the steps up to its last
+    // checkpoint, a few past 600 if one fell between. It can be no later than the world's
+    // last logged step (+ 1, for a checkpoint written before that step's line).
+    let log = std::fs::read_to_string(dir.join("world_node.log")).unwrap();
+    let last_logged: u32 = log
+        .rsplit("progress step=")
+        .next()
+        .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no progress line in the world's log"));
+    assert!(last_logged >= 600, "killed at step {last_logged}");
+    assert!(
+        r.steps_run > 0 && r.steps_run <= last_logged + 1 && r.steps_run < r.config.steps,
+        "{} steps in the report, the world's log at {last_logged}",
+        r.steps_run
+    );
     assert_eq!(r.tracks.len(), r.steps_run as usize + 1);
     let reference = in_process_prefix(&r.config, r.steps_run);
     assert_same_run(&r, &reference.tracks, &reference.metrics);
