@@ -294,7 +294,7 @@ struct Rollout {
     advantages: Vec<f32>,
     /// The teacher's move in each state (kickstarting; empty without).
     labels: Vec<u8>,
-    /// The kickstarting weight these labels carry.
+    /// The kickstarting weight these labels carry (0, and no labels, without a teacher).
     teacher_weight: f64,
 }
 
@@ -708,11 +708,8 @@ impl Learner {
             entropy: 0.0,
             teacher_ce: 0.0,
         };
-        let w = if buf.labels.is_empty() {
-            0.0
-        } else {
-            buf.teacher_weight as f32
-        };
+        // Above 0 only for a rollout that the teacher labelled (`Trainer::collect`).
+        let w = buf.teacher_weight as f32;
         for (j, &k) in idx.iter().enumerate() {
             let p = &self.probs[j * ACTIONS..(j + 1) * ACTIONS];
             let d = &mut self.d_out[j * ACTIONS..(j + 1) * ACTIONS];
