@@ -128,8 +128,10 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.5)]
     pub imitate_student_share: f64,
     /// Warm start from the policy and value weights of a trainer checkpoint (a run's
-    /// checkpoint or an `argus average` output); the optimisers, settings and episode count
-    /// start afresh. Not with --resume or --imitate.
+    /// checkpoint or an `argus average` output), or from the policy of an ONNX model that
+    /// `argus export` wrote (a file ending in `.onnx`, such as models/policy.onnx; the value
+    /// net then starts fresh: `--epochs-policy 0` trains it alone first). The optimisers,
+    /// settings and episode count start afresh. Not with --resume or --imitate.
     #[arg(long, value_name = "CHECKPOINT")]
     pub init: Option<PathBuf>,
     /// Kickstarting (off by default): during PPO the policy loss also pulls towards this
@@ -415,7 +417,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         }
         if !init.is_file() || init.starts_with(&args.out) {
             bail!(
-                "--init {}: must be a checkpoint file outside --out",
+                "--init {}: must be a checkpoint or .onnx file outside --out",
                 init.display()
             );
         }
@@ -459,7 +461,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
     if let Some(init) = &args.init {
-        trainer.start_from(init)?;
+        if init.extension().is_some_and(|e| e == "onnx") {
+            trainer.start_policy_from(argus_onnx::read_policy(init)?, init)?;
+        } else {
+            trainer.start_from(init)?;
+        }
     }
     if let Some(name) = trainer.ppo.teacher.clone() {
         let teacher: PolicySpec = name

@@ -1,6 +1,6 @@
 //! End-to-end tests of the `argus` binary (debug build; few, short episodes).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn argus(args: &[&str]) -> Output {
@@ -656,11 +656,31 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("policy.json")).unwrap()).unwrap();
     assert_eq!(meta["init"], saved.to_str().unwrap(), "{meta}");
+    // A warm start from the exported policy: the policy's weights, the value net fresh.
+    let shipped = run.with_file_name("train_kickstart_policy.onnx");
+    std::fs::copy(run.join("policy.onnx"), &shipped).unwrap();
+    let from_onnx = format!(
+        "--episodes 1 --force --epochs-policy 0 --init {}",
+        shipped.display()
+    );
+    let o = train(&from_onnx);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = argus(&["export", "--run", dir, "--eval-episodes", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let tensors = |p: &Path| {
+        let net = argus_onnx::read_policy(p).unwrap();
+        net.tensors().map(<[f32]>::to_vec)
+    };
+    assert_eq!(tensors(&run.join("policy.onnx")), tensors(&shipped));
+    let garbage = run.with_file_name("train_kickstart_garbage.onnx");
+    std::fs::write(&garbage, b"not a model").unwrap();
+    let garbage = format!("--episodes 1 --force --init {}", garbage.display());
     let resumed = format!("--episodes 2 --resume --init {}", saved.display());
     let inside = format!("--episodes 1 --force --init {dir}/checkpoint.safetensors");
     for (extra, needle) in [
         (resumed.as_str(), "leave out --resume"),
         (inside.as_str(), "outside --out"),
+        (garbage.as_str(), "not an ONNX model"),
         (
             "--episodes 6 --resume --kickstart pamts",
             "comes from the checkpoint",

@@ -1,16 +1,18 @@
 //! The CMUOMMT policy network as ONNX (docs/model.md §5): an exporter for [`argus_nn::Net`]
-//! over a hand-written `prost` subset of `onnx.proto`, and an ONNX Runtime policy (through
+//! over a hand-written `prost` subset of `onnx.proto` (and its reader, for fine-tuning), and an ONNX Runtime policy (through
 //! `ort`, loading `libonnxruntime` at run time) for the simulator.
 //!
 //! The library comes from the PyPI wheel `onnxruntime==1.31.*` that `scripts/setup.sh`
 //! installs into `<repo>/.venv`; see [`runtime::resolve_library`].
 
 pub mod export;
+pub mod import;
 pub mod policy;
 pub mod proto;
 pub mod runtime;
 
 pub use export::{export_policy, net_model, policy_model, write_model, write_policy, NetExport};
+pub use import::{policy_from_model, read_policy};
 pub use policy::{check_config, OnnxPolicy, OnnxPolicyFactory};
 pub use runtime::{init_runtime, resolve_library, resolve_library_in, OnnxModel};
 

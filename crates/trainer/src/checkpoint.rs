@@ -160,4 +160,21 @@ impl Trainer {
         self.value = read_net(&st, "value", 1, path)?;
         Ok(())
     }
+
+    /// Starts this (fresh) trainer's policy from `net`, read from `source` (a shipped
+    /// policy's ONNX file); the value net keeps its fresh weights. Refused unless `net` has
+    /// one output per action.
+    pub fn start_policy_from(&mut self, net: Net, source: &Path) -> Result<(), TrainError> {
+        if net.out != ACTIONS {
+            return Err(err(
+                source,
+                format!(
+                    "a policy net has {ACTIONS} outputs, this one has {}",
+                    net.out
+                ),
+            ));
+        }
+        self.policy = net;
+        Ok(())
+    }
 }

@@ -1,0 +1,125 @@
+//! Reads a policy network back from an ONNX model written by [`crate::export`], for
+//! fine-tuning a shipped policy (`argus train --init models/policy.onnx`).
+//!
+//! Only Argus's own graph is accepted: the file's nodes, inputs and outputs must be exactly
+//! those the exporter writes for the weights it holds, so that the weights mean what they mean
+//! in [`argus_nn::Net`]. Anything else is refused with what differs.
+
+use crate::export::{net_model, NetExport};
+use crate::proto::{data_type, ModelProto, TensorProto};
+use crate::Error;
+use argus_nn::{tensor_shapes, Net, ACTIONS};
+use prost::Message;
+use std::path::Path;
+
+/// The policy network held by the ONNX model at `path` (see [`policy_from_model`]).
+pub fn read_policy(path: &Path) -> Result<Net, Error> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let bad = |message: String| Error::Signature {
+        path: path.to_owned(),
+        message,
+    };
+    let model =
+        ModelProto::decode(bytes.as_slice()).map_err(|e| bad(format!("not an ONNX model: {e}")))?;
+    policy_from_model(&model).map_err(bad)
+}
+
+/// The policy network whose weights `model` holds, if its graph is the one
+/// [`crate::policy_model`] writes; otherwise what differs.
+pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
+    let graph = model.graph.as_ref().ok_or("the model has no graph")?;
+    let mut net = Net::zeros(ACTIONS);
+    for ((name, shape), dst) in tensor_shapes(ACTIONS).iter().zip(net.tensors_mut()) {
+        let found: Vec<&TensorProto> = graph
+            .initializer
+            .iter()
+            .filter(|t| t.name.as_deref() == Some(*name))
+            .collect();
+        let [t] = found.as_slice() else {
+            return Err(format!(
+                "initializer `{name}`: expected one, found {}",
+                found.len()
+            ));
+        };
+        let dims: Vec<i64> = shape.iter().map(|&d| d as i64).collect();
+        if t.data_type != Some(data_type::FLOAT) || t.dims != dims {
+            return Err(format!(
+                "initializer `{name}`: expected float {dims:?}, found data type {:?} {:?}",
+                t.data_type, t.dims
+            ));
+        }
+        let want = dst.len();
+        let values: Vec<f32> = match &t.raw_data {
+            Some(raw) if t.float_data.is_empty() => raw
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
+                .collect(),
+            None => t.float_data.clone(),
+            Some(_) => {
+                return Err(format!(
+                    "initializer `{name}`: holds both raw_data and float_data"
+                ))
+            }
+        };
+        let raw_len = t.raw_data.as_ref().map_or(want * 4, Vec::len);
+        if values.len() != want || raw_len != want * 4 {
+            return Err(format!(
+                "initializer `{name}`: expected {want} values, found {}",
+                if t.raw_data.is_some() {
+                    raw_len as f64 / 4.0
+                } else {
+                    values.len() as f64
+                }
+            ));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(format!("initializer `{name}`: value {i} is not finite"));
+        }
+        dst.copy_from_slice(&values);
+    }
+    if graph.initializer.len() != tensor_shapes(ACTIONS).len() {
+        return Err(format!(
+            "expected {} initializers, found {}",
+            tensor_shapes(ACTIONS).len(),
+            graph.initializer.len()
+        ));
+    }
+    let expected = net_model(&net, &NetExport::policy()).map_err(|e| e.to_string())?;
+    let want = expected.graph.expect("the exporter writes a graph");
+    if graph.node.len() != want.node.len() {
+        return Err(format!(
+            "expected Argus's policy graph of {} nodes, found {}",
+            want.node.len(),
+            graph.node.len()
+        ));
+    }
+    for (i, (found, want)) in graph.node.iter().zip(&want.node).enumerate() {
+        // Node names and doc strings are labels; what a node computes is in the rest.
+        let same = found.op_type == want.op_type
+            && found.input == want.input
+            && found.output == want.output
+            && found.domain.as_deref().unwrap_or("") == want.domain.as_deref().unwrap_or("")
+            && found.attribute == want.attribute;
+        if !same {
+            return Err(format!(
+                "node {i}: expected {:?} {:?} -> {:?}, found {:?} {:?} -> {:?} (or other attributes)",
+                want.op_type.as_deref().unwrap_or(""),
+                want.input,
+                want.output,
+                found.op_type.as_deref().unwrap_or(""),
+                found.input,
+                found.output
+            ));
+        }
+    }
+    if graph.input != want.input || graph.output != want.output {
+        return Err(
+            "the graph's inputs or outputs are not obs [batch, 4, 21, 21] -> probs [batch, 9]"
+                .into(),
+        );
+    }
+    Ok(net)
+}
