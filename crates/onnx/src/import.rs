@@ -64,15 +64,14 @@ pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
                 ))
             }
         };
-        let raw_len = t.raw_data.as_ref().map_or(want * 4, Vec::len);
-        if values.len() != want || raw_len != want * 4 {
+        let found = match &t.raw_data {
+            Some(raw) if raw.len() != want * 4 => Some(format!("{} bytes of raw_data", raw.len())),
+            None if values.len() != want => Some(format!("{}", values.len())),
+            _ => None,
+        };
+        if let Some(found) = found {
             return Err(format!(
-                "initializer `{name}`: expected {want} values, found {}",
-                if t.raw_data.is_some() {
-                    raw_len as f64 / 4.0
-                } else {
-                    values.len() as f64
-                }
+                "initializer `{name}`: expected {want} values, found {found}"
             ));
         }
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
