@@ -567,16 +567,18 @@ fn rate(bench: &mut dyn Bench, at_least: Duration) -> f64 {
     (steps * bench.agents() as u64) as f64 / start.elapsed().as_secs_f64()
 }
 
-/// Prints fast / naive, both single-threaded, timed with `Instant`.
+/// Prints fast / naive, both single-threaded, timed with `Instant`: at [`ENVS`] episode slots
+/// (a batched rollout, whose maps and crops outgrow a 1-2 MiB L2 cache), and at 8 and 1 (the
+/// trainer's rollouts step `--envs` missions, 1 by default).
 fn ratio() {
-    let fast = pool(1).install(|| rate(&mut Fast::new(ENVS), Duration::from_secs(3)));
-    let naive = rate(&mut naive::Naive::new(ENVS), Duration::from_secs(3));
-    println!(
-        "ratio (1 thread, Instant, 3 s each): fast {:.0} agent-steps/s, naive {:.0} agent-steps/s, fast / naive = {:.1}x",
-        fast,
-        naive,
-        fast / naive
-    );
+    for envs in [ENVS, 8, 1] {
+        let fast = pool(1).install(|| rate(&mut Fast::new(envs), Duration::from_secs(3)));
+        let naive = rate(&mut naive::Naive::new(envs), Duration::from_secs(3));
+        println!(
+            "ratio (1 thread, Instant, 3 s each, {envs} episode slots): fast {fast:.0} agent-steps/s, naive {naive:.0} agent-steps/s, fast / naive = {:.1}x",
+            fast / naive
+        );
+    }
 }
 
 /// Whether the command line runs the benchmarks (not `cargo test`, `--test` or `--list`) with no
