@@ -411,6 +411,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             args.checkpoint_every
         );
     }
+    // An ONNX policy to start from is read before --out is touched: a file that is not one is
+    // refused while the folder's earlier run is still there.
+    let mut init_policy = None;
     if let Some(init) = &args.init {
         if args.resume || args.imitate.is_some() {
             bail!("--init starts a fresh run's nets; leave out --resume and --imitate");
@@ -420,6 +423,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 "--init {}: must be a checkpoint or .onnx file outside --out",
                 init.display()
             );
+        }
+        if init.extension().is_some_and(|e| e == "onnx") {
+            init_policy = Some(argus_onnx::read_policy(init)?);
         }
     }
     let mut imitation = match args.imitate {
@@ -460,12 +466,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         let vary = args.vary.iter().flatten().cloned().collect();
         Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
-    if let Some(init) = &args.init {
-        if init.extension().is_some_and(|e| e == "onnx") {
-            trainer.start_policy_from(argus_onnx::read_policy(init)?, init)?;
-        } else {
-            trainer.start_from(init)?;
-        }
+    match (&args.init, init_policy) {
+        (Some(init), Some(net)) => trainer.start_policy_from(net, init)?,
+        (Some(init), None) => trainer.start_from(init)?,
+        (None, _) => {}
     }
     if let Some(name) = trainer.ppo.teacher.clone() {
         let teacher: PolicySpec = name

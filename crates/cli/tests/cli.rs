@@ -697,6 +697,12 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
         let o = train(extra);
         assert!(!o.status.success(), "{extra} accepted");
         assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
+        if extra == garbage {
+            assert!(
+                run.join("run.json").is_file(),
+                "--force kept the run it refused to replace"
+            );
+        }
     }
     std::fs::remove_dir_all(&run).unwrap();
 }
