@@ -52,28 +52,27 @@ pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
             ));
         }
         let want = dst.len();
+        let bad_count = |found: String| {
+            Err(format!(
+                "initializer `{name}`: expected {want} values, found {found}"
+            ))
+        };
         let values: Vec<f32> = match &t.raw_data {
-            Some(raw) if t.float_data.is_empty() => raw
-                .chunks_exact(4)
-                .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
-                .collect(),
-            None => t.float_data.clone(),
-            Some(_) => {
+            Some(_) if !t.float_data.is_empty() => {
                 return Err(format!(
                     "initializer `{name}`: holds both raw_data and float_data"
                 ))
             }
+            Some(raw) if raw.len() != want * 4 => {
+                return bad_count(format!("{} bytes of raw_data", raw.len()))
+            }
+            Some(raw) => raw
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes(b.try_into().expect("4 bytes")))
+                .collect(),
+            None if t.float_data.len() != want => return bad_count(t.float_data.len().to_string()),
+            None => t.float_data.clone(),
         };
-        let found = match &t.raw_data {
-            Some(raw) if raw.len() != want * 4 => Some(format!("{} bytes of raw_data", raw.len())),
-            None if values.len() != want => Some(format!("{}", values.len())),
-            _ => None,
-        };
-        if let Some(found) = found {
-            return Err(format!(
-                "initializer `{name}`: expected {want} values, found {found}"
-            ));
-        }
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(format!("initializer `{name}`: value {i} is not finite"));
         }

@@ -1,6 +1,7 @@
 //! The CMUOMMT policy network as ONNX (docs/model.md §5): an exporter for [`argus_nn::Net`]
-//! over a hand-written `prost` subset of `onnx.proto` (and its reader, for fine-tuning), and an ONNX Runtime policy (through
-//! `ort`, loading `libonnxruntime` at run time) for the simulator.
+//! over a hand-written `prost` subset of `onnx.proto` (and its reader, for fine-tuning), and
+//! an ONNX Runtime policy (through `ort`, loading `libonnxruntime` at run time) for the
+//! simulator.
 //!
 //! The library comes from the PyPI wheel `onnxruntime==1.31.*` that `scripts/setup.sh`
 //! installs into `<repo>/.venv`; see [`runtime::resolve_library`].
