@@ -3,7 +3,8 @@
 //! - an intruder without the credentials, forging and replaying the mission's traffic from
 //!   the first step on, changes nothing (the tracks and metrics are the in-process run's) and
 //!   every refusal is counted;
-//! - two missions in one namespace and domain each run exactly their in-process mission.
+//! - two missions in one namespace and domain each run exactly their in-process mission, the
+//!   second's last UAV joining late.
 
 use argus_args::{Exec, PolicyArg};
 use argus_core::{Mission, MissionConfig};
@@ -27,8 +28,16 @@ fn in_process(seed: u64) -> argus_core::Episode {
 }
 
 /// Starts the nodes of `team`'s mission (PAMTS, seed `seed`), logs prefixed with `prefix`,
-/// the world (unless it runs already) first; it writes `<prefix>report.json`.
-fn start_mission(swarm: &mut Swarm, team: &Team, prefix: &str, seed: u64, with_world: bool) {
+/// the world (unless it runs already) first; it writes `<prefix>report.json`. With
+/// `last_uav_after`, the last UAV starts that long after the others.
+fn start_mission(
+    swarm: &mut Swarm,
+    team: &Team,
+    prefix: &str,
+    seed: u64,
+    with_world: bool,
+    last_uav_after: Option<Duration>,
+) {
     let report = swarm.dir.join(format!("{prefix}report.json"));
     let (uavs, seed) = (format!("uavs={UAVS}"), seed.to_string());
     let world_args = [
@@ -49,7 +58,22 @@ fn start_mission(swarm: &mut Swarm, team: &Team, prefix: &str, seed: u64, with_w
             &world_args,
         );
     }
-    swarm.spawn_followers_for(team, prefix, "pamts");
+    let Some(after) = last_uav_after else {
+        swarm.spawn_followers_for(team, prefix, "pamts");
+        return;
+    };
+    swarm.spawn_for(
+        team,
+        &format!("{prefix}target_sim_node"),
+        Some("target_sim"),
+        &bin("target_sim_node"),
+        &[],
+    );
+    for i in 0..UAVS - 1 {
+        swarm.spawn_uav_for(team, prefix, i, "pamts");
+    }
+    std::thread::sleep(after);
+    swarm.spawn_uav_for(team, prefix, UAVS - 1, "pamts");
 }
 
 fn report_of(swarm: &mut Swarm, prefix: &str) -> MissionReport {
@@ -86,7 +110,7 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
         "forging",
         Duration::from_secs(60),
     );
-    start_mission(&mut swarm, &team, "", 11, false);
+    start_mission(&mut swarm, &team, "", 11, false, None);
     let r = report_of(&mut swarm, "");
     let at = swarm
         .children
@@ -149,13 +173,17 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
     eprintln!("intruder sent {sent}; world counters {c:?}; uav_0 refused {refused} as forged");
 }
 
+/// The second mission's last UAV starts 11 s after its other nodes, when the first mission
+/// is under way: its world sees every topic matched by the first mission's nodes at once, and
+/// must still wait for its own UAV's first answer (longer than the 10 s of
+/// `argus_runtime::FIRST_CONTACT`), amid the first mission's traffic.
 #[test]
 fn two_missions_in_one_namespace_each_run_their_own() {
     let mut swarm = Swarm::new("twomissions");
     let a = swarm.team.clone();
     let b = swarm.team("test-second");
-    start_mission(&mut swarm, &a, "a_", 7, true);
-    start_mission(&mut swarm, &b, "b_", 8, true);
+    start_mission(&mut swarm, &a, "a_", 7, true, None);
+    start_mission(&mut swarm, &b, "b_", 8, true, Some(Duration::from_secs(11)));
     for (prefix, seed) in [("a_", 7), ("b_", 8)] {
         let r = report_of(&mut swarm, prefix);
         let reference = in_process(seed);

@@ -237,14 +237,19 @@ impl Swarm {
             &[],
         );
         for i in 0..UAVS {
-            self.spawn_for(
-                team,
-                &format!("{prefix}uav_{i}"),
-                Some(&format!("uav_{i}")),
-                &bin("uav_node"),
-                &["--id", &i.to_string(), "--policy", policy],
-            );
+            self.spawn_uav_for(team, prefix, i, policy);
         }
+    }
+
+    /// Starts UAV `id` of `team`'s mission with `policy`, its log `<prefix>uav_<id>`.
+    pub fn spawn_uav_for(&mut self, team: &Team, prefix: &str, id: usize, policy: &str) {
+        self.spawn_for(
+            team,
+            &format!("{prefix}uav_{id}"),
+            Some(&format!("uav_{id}")),
+            &bin("uav_node"),
+            &["--id", &id.to_string(), "--policy", policy],
+        );
     }
 
     /// Waits for the process `name` (started last as a probe) and returns what it printed

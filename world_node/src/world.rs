@@ -52,7 +52,8 @@ pub struct WorldArgs {
     /// [0.001, 10000]).
     #[arg(long, value_name = "RATE")]
     pub rate_hz: Option<f64>,
-    /// How long to wait for target_sim_node and every uav_node to join, in seconds.
+    /// How long to wait for target_sim_node and every uav_node to join (match every topic),
+    /// in seconds; the first step then waits as long again for every UAV's first answer.
     #[arg(long, default_value_t = 60, value_parser = clap::value_parser!(u64).range(1..=86_400))]
     pub join_timeout_s: u64,
     /// Write the report (metrics, counters, tracks, relay record) as JSON here.
@@ -151,6 +152,9 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
         let mut step_us = Vec::new();
         let mut checkpoint = Checkpoint::new(args.report.as_deref());
         let mut rebuilds = 0;
+        // The first step waits as long for every UAV's first answer: a matched endpoint may be
+        // another mission's node (one namespace and domain), an answer only this mission's.
+        let join = Duration::from_secs(args.join_timeout_s);
         let outcome = loop {
             // A participant, its endpoints and the mission, and the mission driven over them
             // until it ends or the participant's threads do (then all of it is built again
@@ -184,12 +188,12 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                     "mission published"
                 );
                 tokio::select! {
-                    r = world.wait_for_peers(&node, Duration::from_secs(args.join_timeout_s)) => r?,
+                    r = world.wait_for_peers(&node, join) => r?,
                     _ = watchdog.lost() => return Err(watchdog.error()),
                 }
                 tracing::info!(
                     join_s = (started.elapsed().as_secs_f64() * 100.0).round() / 100.0,
-                    "every node joined; the mission starts"
+                    "every topic matched; the mission starts (its first step waits for every UAV's answer)"
                 );
             } else {
                 // The nodes that are alive find the new participant within a few seconds;
@@ -213,7 +217,7 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                 flushed: Instant::now(),
             };
             let outcome = tokio::select! {
-                r = drive_observed(&mut runtime, &mut link, pace, |w, us| {
+                r = drive_observed(&mut runtime, &mut link, pace, join, |w, us| {
                     step_us.push(us);
                     let step = w.step();
                     if args.progress_every > 0 && step.is_multiple_of(args.progress_every) {

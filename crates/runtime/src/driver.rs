@@ -58,20 +58,23 @@ pub enum Pace {
 /// answered, whatever the pace.
 pub const TARGETS_GRACE: Duration = Duration::from_secs(5);
 
-/// How long the first step's tiles phase waits for every UAV, whatever the pace: a UAV that
-/// has just joined may not yet have matched the world's writers (discovery completes on each
-/// side on its own), and the world asks again until it answers.
+/// How long the first step's tiles phase waits for every UAV, whatever the pace, unless the
+/// caller says otherwise (`world_node` waits its `--join-timeout-s`): a UAV that has just
+/// joined may not yet have matched the world's writers (discovery completes on each side on
+/// its own), and the world asks again until it answers. Only an answer of this mission's
+/// UAV counts: a transport's matched endpoints may be another mission's nodes.
 pub const FIRST_CONTACT: Duration = Duration::from_secs(10);
 
 impl Pace {
-    /// When the tiles phase of a step that started at `start` ends.
-    fn tiles_until(self, start: Instant, step: u32) -> Instant {
+    /// When the tiles phase of a step that started at `start` ends; the first step's lasts
+    /// at least `first_contact`.
+    fn tiles_until(self, start: Instant, step: u32, first_contact: Duration) -> Instant {
         let until = match self {
             Pace::Lockstep { deadline } => Instant::now() + deadline,
             Pace::RealTime { period } => start + period / 2,
         };
         if step == 0 {
-            until.max(start + FIRST_CONTACT)
+            until.max(start + first_contact)
         } else {
             until
         }
@@ -144,16 +147,18 @@ pub enum MissionError {
 /// the relayed inboxes, the actions (phase 4), then the world advances and the figures are
 /// published. At the last step the UAVs still sense and exchange tiles, as in the in-process
 /// simulator, and their final answer only acknowledges the last inbox. Requests not answered
-/// in time are sent again (a lossy network: each twice). Refused messages are counted by the runtime and
-/// change nothing. Returns each step's wall time (sensing sent to world advanced) in
+/// in time are sent again (a lossy network: each twice). Refused messages are counted by the
+/// runtime and change nothing. The first step waits up to `first_contact` for every UAV
+/// ([`FIRST_CONTACT`]). Returns each step's wall time (sensing sent to world advanced) in
 /// microseconds.
 pub async fn drive(
     world: &mut WorldRuntime,
     link: &mut impl WorldLink,
     pace: Pace,
+    first_contact: Duration,
 ) -> Result<Vec<u64>, MissionError> {
     let mut step_us = Vec::new();
-    drive_observed(world, link, pace, |_, us| step_us.push(us)).await?;
+    drive_observed(world, link, pace, first_contact, |_, us| step_us.push(us)).await?;
     Ok(step_us)
 }
 
@@ -163,6 +168,7 @@ pub async fn drive_observed<L: WorldLink>(
     world: &mut WorldRuntime,
     link: &mut L,
     pace: Pace,
+    first_contact: Duration,
     mut stepped: impl FnMut(&WorldRuntime, u64),
 ) -> Result<(), MissionError> {
     link.send_metrics(world.metrics_msg());
@@ -181,7 +187,7 @@ pub async fn drive_observed<L: WorldLink>(
         collect(
             world,
             link,
-            pace.tiles_until(start, world.step()),
+            pace.tiles_until(start, world.step(), first_contact),
             &mut resend,
             |w| w.all_tiles_in(),
             |w, link| {
@@ -280,7 +286,9 @@ fn send_copies<M: Clone>(copies: usize, msg: M, mut send: impl FnMut(M)) {
 }
 
 /// Takes messages until `done` or `until`, calling `again` to repeat the requests not yet
-/// answered whenever a resend is due.
+/// answered whenever a resend is due. The clock decides, not the traffic: a stream of
+/// messages that answer nothing (another mission's, forgeries) neither holds back a resend
+/// nor stretches the phase past `until`.
 async fn collect<L: WorldLink>(
     world: &mut WorldRuntime,
     link: &mut L,
@@ -294,15 +302,18 @@ async fn collect<L: WorldLink>(
     let mut next = began + wait;
     let mut resent = false;
     while !done(world) {
-        match link.recv(next.min(until)).await {
-            Some(msg) => take(world, msg),
-            None if Instant::now() >= until => break,
-            None => {
-                again(world, link);
-                resent = true;
-                wait = (wait * 2).min(Resend::MAX);
-                next = Instant::now() + wait;
-            }
+        let now = Instant::now();
+        if now >= until {
+            break;
+        }
+        if now >= next {
+            again(world, link);
+            resent = true;
+            wait = (wait * 2).min(Resend::MAX);
+            next = now + wait;
+        }
+        if let Some(msg) = link.recv(next.min(until)).await {
+            take(world, msg);
         }
     }
     if done(world) {

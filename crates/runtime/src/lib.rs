@@ -18,7 +18,7 @@ mod driver;
 mod replay;
 mod targets;
 
-pub use driver::{drive, drive_observed, Incoming, MissionError, Pace, WorldLink};
+pub use driver::{drive, drive_observed, Incoming, MissionError, Pace, WorldLink, FIRST_CONTACT};
 pub use replay::replay;
 pub use targets::TargetSimRuntime;
 

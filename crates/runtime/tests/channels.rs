@@ -8,7 +8,7 @@ use argus_msgs::{InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, UavAction
 use argus_policies::PolicySpec;
 use argus_runtime::{
     drive, replay, Counters, Delivery, Incoming, Missed, MissionReport, Pace, TargetSimRuntime,
-    UavRuntime, WorldLink, WorldRuntime, TARGET_LOOKAHEAD,
+    UavRuntime, WorldLink, WorldRuntime, FIRST_CONTACT, TARGET_LOOKAHEAD,
 };
 use std::collections::VecDeque;
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -50,6 +50,20 @@ struct ChannelLink {
     injected_at: Option<u32>,
     /// A separate target simulation, fed by the metrics as `target_sim_node` is.
     targets: Option<TargetSimRuntime>,
+    /// A UAV that has not matched the world's writers yet: what is sent to it before this
+    /// instant is lost.
+    late: Option<(u16, Instant)>,
+    /// Another mission's traffic, more than the world gets through: a foreign message is
+    /// always waiting.
+    flood: bool,
+}
+
+impl ChannelLink {
+    /// Whether `uav` is deaf still (it has not joined).
+    fn deaf(&self, uav: u16) -> bool {
+        self.late
+            .is_some_and(|(u, at)| u == uav && Instant::now() < at)
+    }
 }
 
 impl WorldLink for ChannelLink {
@@ -97,11 +111,15 @@ impl WorldLink for ChannelLink {
                 self.injected.push_back(Incoming::Tiles(old)); // replayed
             }
         }
-        let _ = self.to_uavs[msg.uav as usize].send(ToUav::Sensing(msg));
+        if !self.deaf(msg.uav) {
+            let _ = self.to_uavs[msg.uav as usize].send(ToUav::Sensing(msg));
+        }
     }
 
     fn send_inbox(&mut self, msg: InboxMsg) {
-        let _ = self.to_uavs[msg.uav as usize].send(ToUav::Inbox(msg));
+        if !self.deaf(msg.uav) {
+            let _ = self.to_uavs[msg.uav as usize].send(ToUav::Inbox(msg));
+        }
     }
 
     fn send_metrics(&mut self, msg: MissionMetricsMsg) {
@@ -116,10 +134,20 @@ impl WorldLink for ChannelLink {
         if let Some(m) = self.injected.pop_front() {
             return Some(m);
         }
-        let m = self
-            .from_uavs
-            .recv_timeout(until.saturating_duration_since(Instant::now()))
-            .ok();
+        let m = match self.from_uavs.try_recv() {
+            Ok(m) => Some(m),
+            // A backlog of another mission's traffic: a message is always waiting.
+            Err(_) if self.flood => {
+                return Some(Incoming::Tiles(MapTilesMsg {
+                    mission_id: MISSION + 7,
+                    ..MapTilesMsg::default()
+                }))
+            }
+            Err(_) => self
+                .from_uavs
+                .recv_timeout(until.saturating_duration_since(Instant::now()))
+                .ok(),
+        };
         if let (Some(Incoming::Tiles(t)), Some(_)) = (&m, &self.hostile) {
             if t.from_uav == 0 {
                 self.captured = Some(t.clone());
@@ -150,6 +178,38 @@ fn run_with(
     pace: Pace,
     separate_targets: bool,
 ) -> Outcome {
+    let setup = Setup {
+        die,
+        hostile,
+        separate_targets,
+        ..Setup::default()
+    };
+    run_setup(cfg, spec, pace, setup)
+}
+
+/// What a channel mission runs through.
+#[derive(Default)]
+struct Setup {
+    /// A UAV that stops answering after a step.
+    die: Option<(u16, u32)>,
+    /// Inject foreign, stale and malformed messages every step.
+    hostile: bool,
+    /// The targets from a separate simulation.
+    separate_targets: bool,
+    /// A UAV that is deaf for this long after the start (it has not joined yet).
+    late: Option<(u16, Duration)>,
+    /// Another mission's traffic, more than the world gets through.
+    flood: bool,
+}
+
+fn run_setup(cfg: &MissionConfig, spec: PolicySpec, pace: Pace, setup: Setup) -> Outcome {
+    let Setup {
+        die,
+        hostile,
+        separate_targets,
+        late,
+        flood,
+    } = setup;
     let m = cfg.uavs as usize;
     let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
     if separate_targets {
@@ -205,8 +265,10 @@ fn run_with(
                 None => sim,
             }
         }),
+        late: late.map(|(u, d)| (u, Instant::now() + d)),
+        flood,
     };
-    futures::executor::block_on(drive(&mut world, &mut link, pace))
+    futures::executor::block_on(drive(&mut world, &mut link, pace, FIRST_CONTACT))
         .expect("the world simulates its own targets");
     drop(link);
     for h in handles {
@@ -322,29 +384,75 @@ fn tiles_only_travel_within_communication_range() {
     }
 }
 
+/// Runs `mission` on a thread of its own; panics if it has not ended within `limit` (a phase
+/// that waits on the traffic instead of the clock never ends).
+fn within(limit: Duration, mission: impl FnOnce() -> Outcome + Send + 'static) -> Outcome {
+    let (done, ended) = channel();
+    thread::spawn(move || {
+        let _ = done.send(mission());
+    });
+    ended
+        .recv_timeout(limit)
+        .unwrap_or_else(|_| panic!("the mission did not end within {limit:?}"))
+}
+
 #[test]
 fn a_dead_uav_does_not_stop_the_mission() {
     let cfg = config();
-    let out = run(
-        &cfg,
-        PolicySpec::Pamts,
-        Some((2, 20)),
-        false,
-        Duration::from_millis(100),
-    );
-    assert_eq!(
-        out.tracks.len(),
-        cfg.steps as usize + 1,
-        "the mission ran to the end"
-    );
-    // From step 21 on UAV 2 answers nothing: it stays put and every step counts as missed.
-    assert!(out.counters.missed_actions[2] >= u64::from(cfg.steps) - 21);
-    assert!(out.counters.missed_tiles[2] >= u64::from(cfg.steps) - 21);
-    let frozen = &out.tracks[22][2];
-    assert!(
-        out.tracks[22..].iter().all(|t| &t[2] == frozen),
-        "a dead UAV stays where it is"
-    );
+    for flood in [false, true] {
+        let setup = Setup {
+            die: Some((2, 20)),
+            flood,
+            ..Setup::default()
+        };
+        let pace = Pace::Lockstep {
+            deadline: Duration::from_millis(100),
+        };
+        let c = cfg.clone();
+        let out = within(Duration::from_secs(120), move || {
+            run_setup(&c, PolicySpec::Pamts, pace, setup)
+        });
+        assert_eq!(
+            out.tracks.len(),
+            cfg.steps as usize + 1,
+            "the mission ran to the end (flood: {flood})"
+        );
+        // From step 21 on UAV 2 answers nothing: it stays put and every step counts as missed.
+        assert!(out.counters.missed_actions[2] >= u64::from(cfg.steps) - 21);
+        assert!(out.counters.missed_tiles[2] >= u64::from(cfg.steps) - 21);
+        let frozen = &out.tracks[22][2];
+        assert!(
+            out.tracks[22..].iter().all(|t| &t[2] == frozen),
+            "a dead UAV stays where it is"
+        );
+        assert_eq!(out.counters.foreign > 0, flood, "{:?}", out.counters);
+    }
+}
+
+/// A UAV that has not matched the world's writers when the mission starts loses the first
+/// sensing sent to it, while another mission's traffic keeps arriving: the world's resends,
+/// on the clock, reach it once it has joined, and the mission is the in-process one.
+#[test]
+fn a_uav_that_joins_late_amid_another_missions_traffic_takes_part_from_the_first_step() {
+    let cfg = config();
+    let reference = in_process(&cfg, PolicySpec::Pamts);
+    let setup = Setup {
+        late: Some((4, Duration::from_millis(300))),
+        flood: true,
+        ..Setup::default()
+    };
+    let pace = Pace::Lockstep {
+        deadline: Duration::from_secs(30),
+    };
+    let c = cfg.clone();
+    let out = within(Duration::from_secs(120), move || {
+        run_setup(&c, PolicySpec::Pamts, pace, setup)
+    });
+    assert_eq!(out.tracks, reference.tracks);
+    assert_eq!(out.metrics, reference.metrics);
+    let c = &out.counters;
+    assert!(c.missed_actions.iter().all(|&n| n == 0), "{c:?}");
+    assert!(c.foreign > 0, "{c:?}");
 }
 
 #[test]
