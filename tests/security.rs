@@ -4,7 +4,9 @@
 //!   the first step on, changes nothing (the tracks and metrics are the in-process run's) and
 //!   every refusal is counted;
 //! - two missions in one namespace and domain each run exactly their in-process mission, the
-//!   second's last UAV joining late.
+//!   second's last UAV joining late;
+//! - nodes whose world is killed give up at their idle timeout although the other mission's
+//!   traffic goes on arriving.
 
 use argus_args::{Exec, PolicyArg};
 use argus_core::{Mission, MissionConfig};
@@ -203,4 +205,73 @@ fn two_missions_in_one_namespace_each_run_their_own() {
         );
         assert_eq!(c.forged + c.impostor, 0, "{prefix}: {c:?}");
     }
+}
+
+/// A mission's world is killed while another mission runs in the same namespace and domain:
+/// its UAVs and target simulation still receive the other mission's traffic on their topics,
+/// refuse it, and give up at their idle timeout as if nothing arrived.
+#[test]
+fn nodes_whose_world_is_gone_give_up_amid_another_missions_traffic() {
+    let mut swarm = Swarm::new("orphans");
+    let a = swarm.team.clone();
+    let b = swarm.team("test-orphans");
+    // The first mission in real time (10 Hz, 200 steps): its traffic goes on for 20 s.
+    let uavs = format!("uavs={UAVS}");
+    swarm.spawn_for(
+        &a,
+        "a_world_node",
+        Some("world"),
+        &bin("world_node"),
+        &["--set", &uavs, "--seed", "7", "--rate-hz", "10"],
+    );
+    swarm.spawn_followers_for(&a, "a_", "pamts");
+    let idle = ["--idle-timeout-s", "2"];
+    swarm.spawn_for(
+        &b,
+        "b_world_node",
+        Some("world"),
+        &bin("world_node"),
+        &["--set", &uavs, "--seed", "8"],
+    );
+    swarm.spawn_for(
+        &b,
+        "b_target_sim_node",
+        Some("target_sim"),
+        &bin("target_sim_node"),
+        &idle,
+    );
+    for i in 0..UAVS {
+        let id = i.to_string();
+        swarm.spawn_for(
+            &b,
+            &format!("b_uav_{i}"),
+            Some(&format!("uav_{i}")),
+            &bin("uav_node"),
+            &["--id", &id, "--policy", "pamts", idle[0], idle[1]],
+        );
+    }
+    wait_for_line(
+        &swarm.dir.join("a_world_node.log"),
+        "the mission starts",
+        Duration::from_secs(60),
+    );
+    wait_for_line(
+        &swarm.dir.join("b_uav_0.log"),
+        "joined the mission",
+        Duration::from_secs(60),
+    );
+    swarm.child("b_world_node").kill().unwrap();
+    for node in ["b_uav_0", "b_uav_4", "b_target_sim_node"] {
+        let status = swarm.child(node).wait().unwrap();
+        assert!(!status.success(), "{node}: {status}");
+        let log = std::fs::read_to_string(swarm.dir.join(format!("{node}.log"))).unwrap();
+        assert!(
+            log.contains("nothing from world_node for 2 s"),
+            "{node} gave up at its idle timeout: {log}"
+        );
+    }
+    assert!(
+        swarm.child("a_world_node").try_wait().unwrap().is_none(),
+        "the other mission still runs, so its traffic went on"
+    );
 }

@@ -63,10 +63,13 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
         let idle = args.join.idle_timeout();
         let shutdown = dds::shutdown_signal();
         tokio::pin!(shutdown);
+        // The last time this mission's world was heard from: what is refused (another
+        // mission's traffic, forgeries) does not keep the node waiting for a world that is gone.
+        let mut heard = tokio::time::Instant::now();
         let outcome = loop {
             tokio::select! {
                 r = clock.next() => match r {
-                    Some(Ok((m, _))) => match sim.clock(m) {
+                    Some(Ok((m, _))) => match sim.clock(m).inspect(|_| heard = tokio::time::Instant::now()) {
                         Ok(step) if step >= config.steps => {
                             // Stay a moment so the world keeps every state it was sent.
                             tokio::time::sleep(Duration::from_millis(300)).await;
@@ -83,7 +86,7 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
                     Some(Err(e)) => tracing::warn!("refused undecodable metrics: {e:?}"),
                     None => break Err(anyhow!("the metrics topic closed")),
                 },
-                _ = tokio::time::sleep(idle) => {
+                _ = tokio::time::sleep_until(heard + idle) => {
                     break Err(anyhow!("nothing from world_node for {} s", idle.as_secs()));
                 }
                 _ = watchdog.lost() => break Err(watchdog.error()),

@@ -117,15 +117,19 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
         let mut finished: Option<tokio::time::Instant> = None;
         let mut mapped: Option<u32> = None;
         let linger = std::time::Duration::from_millis(1000);
+        // The last time this mission's world was heard from: what is refused (another
+        // mission's traffic, forgeries) does not keep a UAV whose world is gone waiting.
+        let mut heard = tokio::time::Instant::now();
         let outcome = loop {
             let until_idle = match finished {
                 Some(at) => at + linger,
-                None => tokio::time::Instant::now() + idle,
+                None => heard + idle,
             };
             tokio::select! {
                 r = sensing_in.next() => match r {
                     Some(Ok((msg, _))) => match uav.on_sensing(msg) {
                         Ok(out) => {
+                            heard = tokio::time::Instant::now();
                             if let Err(e) = tiles.publish(out) {
                                 break Err(anyhow!("cannot publish tiles: {e:?}"));
                             }
@@ -138,7 +142,11 @@ pub fn run(args: UavArgs) -> Result<UavOutcome> {
                 r = inbox_in.next() => match r {
                     Some(Ok((msg, _))) => {
                         let step = msg.step;
-                        match uav.on_inbox(msg) {
+                        let answer = uav.on_inbox(msg);
+                        if answer.is_ok() {
+                            heard = tokio::time::Instant::now();
+                        }
+                        match answer {
                             // The last step takes no action; the answer acknowledges the inbox.
                             Ok(out) if step >= steps => {
                                 if let Err(e) = action.publish(out) {
