@@ -255,13 +255,20 @@ fn nodes_whose_world_is_gone_give_up_amid_another_missions_traffic() {
         "the mission starts",
         Duration::from_secs(60),
     );
-    wait_for_line(
-        &swarm.dir.join("b_uav_0.log"),
-        "joined the mission",
-        Duration::from_secs(60),
-    );
+    // Every node of the second mission has its spec (which goes with its world).
+    let followers: Vec<String> = (0..UAVS)
+        .map(|i| format!("b_uav_{i}"))
+        .chain(["b_target_sim_node".to_owned()])
+        .collect();
+    for node in &followers {
+        wait_for_line(
+            &swarm.dir.join(format!("{node}.log")),
+            "joined the mission",
+            Duration::from_secs(60),
+        );
+    }
     swarm.child("b_world_node").kill().unwrap();
-    for node in ["b_uav_0", "b_uav_4", "b_target_sim_node"] {
+    for node in &followers {
         let status = swarm.child(node).wait().unwrap();
         assert!(!status.success(), "{node}: {status}");
         let log = std::fs::read_to_string(swarm.dir.join(format!("{node}.log"))).unwrap();
