@@ -115,11 +115,12 @@ pub enum LoadedPolicy {
 }
 
 impl LoadedPolicy {
-    /// Whether missions of `config` can run this policy (an ONNX policy needs `crop = 21`).
+    /// Whether missions of `config` can run this policy (an ONNX policy needs `crop = 21` and
+    /// the `view_reach` it was trained with).
     pub fn check(&self, config: &MissionConfig) -> Result<()> {
         match self {
             LoadedPolicy::Baseline(_) => Ok(()),
-            LoadedPolicy::Onnx(f) => argus_onnx::check_config(config)
+            LoadedPolicy::Onnx(f) => argus_onnx::check_config(&f.model, config)
                 .with_context(|| format!("ONNX policy {}", f.model.path().display())),
         }
     }

@@ -79,6 +79,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let train_seed = trainer.ppo.seed.to_string();
     let mission_seed = trainer.mission.seed.to_string();
     let vary = serde_json::to_string(&trainer.vary)?;
+    let view_reach = trainer.mission.view_reach().to_string();
     // The imitation warm start, if the run had one (run.json; `null` otherwise).
     let imitation = run_info["imitation"].clone();
     let imitation_text = imitation.to_string();
@@ -99,6 +100,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             ("argus.imitation", &imitation_text),
             ("argus.init", &init_text),
             ("argus.commit", &commit),
+            (argus_onnx::VIEW_REACH_KEY, &view_reach),
         ],
     )?;
     // Evaluate what was written, through ONNX Runtime: the same path uav_node will take.

@@ -425,7 +425,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             );
         }
         if init.extension().is_some_and(|e| e == "onnx") {
-            init_policy = Some(argus_onnx::read_policy(init)?);
+            init_policy = Some(argus_onnx::read_policy_and_reach(init)?);
         }
     }
     let mut imitation = match args.imitate {
@@ -467,7 +467,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Trainer::with_ranges(mission, vary, ppo_config(args))?
     };
     match (&args.init, init_policy) {
-        (Some(init), Some(net)) => trainer.start_policy_from(net, init)?,
+        (Some(init), Some((net, reach))) => trainer.start_policy_from(net, reach, init)?,
         (Some(init), None) => trainer.start_from(init)?,
         (None, _) => {}
     }

@@ -16,6 +16,12 @@ pub const MAX_UAVS: u32 = 1024;
 pub const MAX_TARGETS: u32 = 4096;
 /// The most memory a mission's maps may need ([`MissionConfig::memory_estimate`]).
 pub const MAX_MISSION_BYTES: u64 = 8 << 30;
+/// Largest `view_reach`: a foveal crop reads `(2 view_reach + 1)^2` cells per UAV and step.
+pub const MAX_VIEW_REACH: u32 = 256;
+
+fn is_zero(v: &u32) -> bool {
+    *v == 0
+}
 
 /// Field of view shape (docs/model.md §1, switch `fov`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -101,6 +107,11 @@ pub struct MissionConfig {
     pub target_decay: u32,
     /// C_input: side of the observation crop (odd).
     pub crop: u32,
+    /// How many cells the observation crop reaches from its centre (an extension,
+    /// docs/model.md §4): 0 (the default) is `crop / 2`, the paper's crop of one cell per
+    /// pixel; beyond, the crop keeps its side and its outer pixels cover blocks of cells.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub view_reach: u32,
     /// Upper bound of the uniform target speed, cells per step (UAVs fly 1).
     pub target_speed_max: f64,
     /// Probability per step that a `random_heading` target draws a new heading.
@@ -130,6 +141,7 @@ impl Default for MissionConfig {
             uav_decay: 5,
             target_decay: 8,
             crop: 21,
+            view_reach: 0,
             target_speed_max: 0.5,
             turn_probability: 0.05,
             fov: FovShape::Disc,
@@ -170,6 +182,16 @@ fn check<T: std::fmt::Display>(
 }
 
 impl MissionConfig {
+    /// How many cells the observation crop reaches from its centre (`view_reach`, or
+    /// `crop / 2` when it is 0).
+    pub fn view_reach(&self) -> u32 {
+        if self.view_reach == 0 {
+            self.crop / 2
+        } else {
+            self.view_reach
+        }
+    }
+
     /// Checks every field against its allowed range; the first violation is returned.
     pub fn validate(&self) -> Result<(), ConfigError> {
         let side = 1..=MAX_GRID_SIDE;
@@ -238,6 +260,23 @@ impl MissionConfig {
             "crop",
             self.crop,
             || format!("must be odd and in 1..={}", 2 * MAX_GRID_SIDE + 1),
+        )?;
+        let half = self.crop / 2;
+        check(
+            self.view_reach == 0
+                || (half >= 1 && (half..=MAX_VIEW_REACH.max(half)).contains(&self.view_reach)),
+            "view_reach",
+            self.view_reach,
+            || {
+                if half == 0 {
+                    "must be 0 with crop = 1".into()
+                } else {
+                    format!(
+                        "must be 0 (crop / 2) or in {half}..={} (crop / 2 to {MAX_VIEW_REACH} cells)",
+                        MAX_VIEW_REACH.max(half)
+                    )
+                }
+            },
         )?;
         check(
             self.target_speed_max.is_finite()
@@ -358,6 +397,16 @@ mod tests {
         assert!(e.to_string().contains("1..=4"), "{e}");
         assert_eq!(err(|c| c.target_speed_max = 1.0).field, "target_speed_max");
         assert_eq!(err(|c| c.crop = 20).field, "crop");
+        assert_eq!(err(|c| c.view_reach = 9).field, "view_reach");
+        assert_eq!(
+            err(|c| c.view_reach = MAX_VIEW_REACH + 1).field,
+            "view_reach"
+        );
+        let e = err(|c| {
+            c.crop = 1;
+            c.view_reach = 3
+        });
+        assert_eq!(e.field, "view_reach");
         assert_eq!(err(|c| c.steps = 0).field, "steps");
         assert_eq!(err(|c| c.steps = 70_000).field, "steps");
         assert_eq!(err(|c| c.uav_decay = u32::MAX).field, "uav_decay");

@@ -19,7 +19,9 @@ pub mod targets;
 pub mod world;
 
 pub use agent::Agent;
-pub use config::{ConfigError, FovShape, MissionConfig, RewardWeights, TargetMotion};
+pub use config::{
+    ConfigError, FovShape, MissionConfig, RewardWeights, TargetMotion, MAX_VIEW_REACH,
+};
 pub use geometry::{Action, Cell, Footprint, Grid};
 pub use maps::{Knowledge, MapDelta, Sighting};
 pub use metrics::{EpisodeMetrics, Estimate, MetricsSummary};

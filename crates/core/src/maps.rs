@@ -924,7 +924,8 @@ impl Knowledge {
     }
 
     /// Writes the 4-channel crop centred on `centre` (docs/model.md §4) into `out`
-    /// (`4 * crop * crop` floats, NCHW for one sample).
+    /// (`4 * crop * crop` floats, NCHW for one sample). With a reach beyond the crop's half
+    /// side, the outer pixels cover blocks of cells ([`ObsParams::reach`]).
     pub fn write_observation(&self, own: u16, centre: Cell, t: u32, p: ObsParams, out: &mut [f32]) {
         let c = p.crop as i32;
         let plane = (c * c) as usize;
@@ -933,6 +934,10 @@ impl Knowledge {
             4 * plane,
             "observation buffer must hold 4 x crop x crop"
         );
+        if p.reach != p.crop / 2 {
+            self.write_foveal_observation(own, centre, t, p, out);
+            return;
+        }
         let grid = self.cells.grid();
         let half = c / 2;
         let inv_t = if t == 0 { 0.0 } else { 1.0 / t as f32 };
@@ -964,6 +969,130 @@ impl Knowledge {
                 o4[i] = o4[i].max(row_value(s.step, p.target_decay));
             }
         });
+    }
+}
+
+impl Knowledge {
+    /// [`Knowledge::write_observation`] for a reach beyond the crop's half side: each pixel
+    /// holds its block of cells ([`Fovea`]): plane 1 the share of the block off the grid
+    /// (the own-position mark at the centre), plane 2 the mean of the cells' recency
+    /// fractions (1 off the grid), planes 3 and 4 the largest decayed value in the block.
+    /// With single-cell blocks this is exactly the uniform crop.
+    fn write_foveal_observation(
+        &self,
+        own: u16,
+        centre: Cell,
+        t: u32,
+        p: ObsParams,
+        out: &mut [f32],
+    ) {
+        let fovea = Fovea::new(p.crop, p.reach);
+        let c = p.crop as usize;
+        let plane = c * c;
+        let (o1, rest) = out.split_at_mut(plane);
+        let (o2, rest) = rest.split_at_mut(plane);
+        let (o3, o4) = rest.split_at_mut(plane);
+        o1.fill(0.0);
+        o2.fill(0.0);
+        o3.fill(0.0);
+        o4.fill(0.0);
+        let grid = self.cells.grid();
+        let raw = self.cells.raw();
+        let inv_t = if t == 0 { 0.0 } else { 1.0 / t as f32 };
+        let reach = p.reach as i32;
+        for dx in -reach..=reach {
+            let row = fovea.pixel(dx) * c;
+            let x = centre.x + dx;
+            let on_row = x >= 0 && x < grid.length;
+            for dy in -reach..=reach {
+                let i = row + fovea.pixel(dy);
+                let y = centre.y + dy;
+                if on_row && y >= 0 && y < grid.width {
+                    let r = raw[x as usize * grid.width as usize + y as usize];
+                    o2[i] += f32::from(r.saturating_sub(1)) * inv_t;
+                } else {
+                    o1[i] += 1.0;
+                    o2[i] += 1.0;
+                }
+            }
+        }
+        for (k, (a, b)) in o1.iter_mut().zip(o2.iter_mut()).enumerate() {
+            let n = fovea.cells(k / c) * fovea.cells(k % c);
+            *a /= n as f32;
+            *b /= n as f32;
+        }
+        o1[c / 2 * c + c / 2] = 1.0;
+        let index = |cell: Cell| {
+            let (dx, dy) = (cell.x - centre.x, cell.y - centre.y);
+            (dx.abs() <= reach && dy.abs() <= reach).then(|| fovea.pixel(dx) * c + fovea.pixel(dy))
+        };
+        self.uavs.for_each_younger(t, p.uav_decay, |s| {
+            if s.id != own {
+                if let Some(i) = index(s.cell) {
+                    o3[i] = o3[i].max(decayed(t, s.step, p.uav_decay));
+                }
+            }
+        });
+        self.targets.for_each_younger(t, p.target_decay, |s| {
+            if let Some(i) = index(s.cell) {
+                o4[i] = o4[i].max(decayed(t, s.step, p.target_decay));
+            }
+        });
+    }
+}
+
+/// Which pixel of a crop row (or column) covers each cell offset, for a crop of side `crop`
+/// reaching `reach` cells from its centre: the inner `half / 2` pixels on each side of the
+/// centre are one cell each; the outer `m = half - half / 2` split the `n = reach - half / 2`
+/// further offsets into blocks, outer block `j` covering distances
+/// `half / 2 + floor(j n / m) + 1 ..= half / 2 + floor((j + 1) n / m)`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fovea {
+    reach: i32,
+    /// Pixel index for each offset `-reach..=reach`.
+    pixel: Vec<usize>,
+    /// Cells covered by each pixel index.
+    cells: Vec<usize>,
+}
+
+impl Fovea {
+    /// The layout of a crop of side `crop` (odd) reaching `reach` cells (at least `crop / 2`).
+    pub fn new(crop: u32, reach: u32) -> Self {
+        let half = (crop / 2) as usize;
+        let reach = reach.max(crop / 2) as usize;
+        let inner = half / 2;
+        let (m, n) = (half - inner, reach - inner);
+        // The ring (pixel distance from the centre) of each offset distance 0..=reach.
+        let mut ring: Vec<usize> = (0..=inner).collect();
+        for j in 0..m {
+            let (lo, hi) = (inner + j * n / m + 1, inner + (j + 1) * n / m);
+            ring.extend((lo..=hi).map(|_| inner + 1 + j));
+        }
+        let pixel: Vec<usize> = (0..=2 * reach)
+            .map(|i| match i.cmp(&reach) {
+                std::cmp::Ordering::Less => half - ring[reach - i],
+                _ => half + ring[i - reach],
+            })
+            .collect();
+        let mut cells = vec![0; 2 * half + 1];
+        for &p in &pixel {
+            cells[p] += 1;
+        }
+        Self {
+            reach: reach as i32,
+            pixel,
+            cells,
+        }
+    }
+
+    /// The pixel index covering offset `d` (`|d| <= reach`).
+    pub fn pixel(&self, d: i32) -> usize {
+        self.pixel[(d + self.reach) as usize]
+    }
+
+    /// How many cell offsets pixel index `p` covers.
+    pub fn cells(&self, p: usize) -> usize {
+        self.cells[p]
     }
 }
 
@@ -1043,6 +1172,9 @@ pub struct ObsParams {
     pub uav_decay: u32,
     /// t_T.
     pub target_decay: u32,
+    /// How many cells the crop reaches from its centre: `crop / 2` is the paper's crop, one
+    /// cell per pixel; beyond, the outer pixels cover blocks of cells ([`Fovea`]).
+    pub reach: u32,
 }
 
 impl ObsParams {
@@ -1052,6 +1184,7 @@ impl ObsParams {
             crop: cfg.crop,
             uav_decay: cfg.uav_decay,
             target_decay: cfg.target_decay,
+            reach: cfg.view_reach(),
         }
     }
 }

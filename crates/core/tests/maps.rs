@@ -2,7 +2,7 @@
 //! float recursion, crops equal a dense reference.
 
 use argus_core::geometry::{Cell, Footprint, Grid};
-use argus_core::maps::{decayed, Knowledge, MapDelta, ObsParams};
+use argus_core::maps::{decayed, Fovea, Knowledge, MapDelta, ObsParams};
 use argus_core::FovShape;
 use proptest::prelude::*;
 
@@ -126,7 +126,7 @@ proptest! {
     #[test]
     fn crop_equals_a_dense_reference(a in history(T), x in -3..GRID.length + 3, y in -3..GRID.width + 3, own in 0u16..UAVS as u16) {
         let k = build(&a);
-        let p = ObsParams { crop: 21, uav_decay: 5, target_decay: 8 };
+        let p = ObsParams { crop: 21, uav_decay: 5, target_decay: 8, reach: 10 };
         let centre = Cell::new(x.clamp(0, GRID.length - 1), y.clamp(0, GRID.width - 1));
         let mut fast = vec![f32::NAN; 4 * 21 * 21];
         k.write_observation(own, centre, T, p, &mut fast);
@@ -148,6 +148,72 @@ proptest! {
                     let got = fast[ch * 441 + (kk * 21 + l) as usize];
                     prop_assert!((got - e).abs() < 1e-6, "ch {} at {:?}: {} vs {}", ch, c, got, e);
                 }
+            }
+        }
+    }
+}
+
+proptest! {
+    #[test]
+    fn a_fovea_covers_every_offset_once_in_order(half in 1u32..20, extra in 0u32..60) {
+        let (crop, reach) = (2 * half + 1, half + extra);
+        let f = Fovea::new(crop, reach);
+        let r = reach as i32;
+        prop_assert_eq!(f.pixel(0), half as usize);
+        for d in 1..=r {
+            // Symmetric, one pixel step at most per cell, never backwards.
+            prop_assert_eq!(f.pixel(-d), 2 * half as usize - f.pixel(d));
+            prop_assert!(f.pixel(d) == f.pixel(d - 1) || f.pixel(d) == f.pixel(d - 1) + 1);
+        }
+        prop_assert_eq!(f.pixel(r), 2 * half as usize);
+        let total: usize = (0..crop as usize).map(|p| f.cells(p)).sum();
+        prop_assert_eq!(total, 2 * reach as usize + 1);
+        for p in 0..crop as usize {
+            prop_assert!(f.cells(p) >= 1);
+            // The inner pixels are one cell each.
+            if (p as i32 - half as i32).unsigned_abs() <= half / 2 {
+                prop_assert_eq!(f.cells(p), 1);
+            }
+        }
+    }
+
+    #[test]
+    fn a_foveal_crop_equals_a_dense_reference(a in history(T), x in -3..GRID.length + 3, y in -3..GRID.width + 3, own in 0u16..UAVS as u16, reach in 11u32..30) {
+        let k = build(&a);
+        let p = ObsParams { crop: 21, uav_decay: 5, target_decay: 8, reach };
+        let centre = Cell::new(x.clamp(0, GRID.length - 1), y.clamp(0, GRID.width - 1));
+        let mut got = vec![f32::NAN; 4 * 21 * 21];
+        k.write_observation(own, centre, T, p, &mut got);
+        let f = Fovea::new(21, reach);
+        let r = reach as i32;
+        // Each pixel's block, cell by cell: off-grid share, mean recency (1 off the grid),
+        // largest MU and MT values.
+        let mut expect = vec![[0.0f32; 4]; 441];
+        let mut count = vec![0u32; 441];
+        for dx in -r..=r {
+            for dy in -r..=r {
+                let i = f.pixel(dx) * 21 + f.pixel(dy);
+                let c = Cell::new(centre.x + dx, centre.y + dy);
+                count[i] += 1;
+                let e = &mut expect[i];
+                if GRID.contains(c) {
+                    e[1] += k.cells().last_seen(c).map_or(0.0, |s| s as f32 / T as f32);
+                    e[2] = e[2].max(k.uav_value(own, c, T, 5));
+                    e[3] = e[3].max(k.target_value(c, T, 8));
+                } else {
+                    e[0] += 1.0;
+                    e[1] += 1.0;
+                }
+            }
+        }
+        for i in 0..441 {
+            let n = count[i] as f32;
+            let mut e = expect[i];
+            e[0] = if i == 10 * 21 + 10 { 1.0 } else { e[0] / n };
+            e[1] /= n;
+            for (ch, want) in e.iter().enumerate() {
+                let v = got[ch * 441 + i];
+                prop_assert!((v - want).abs() < 1e-5, "ch {} pixel {}: {} vs {}", ch, i, v, want);
             }
         }
     }

@@ -14,6 +14,12 @@ use std::path::Path;
 
 /// The policy network held by the ONNX model at `path` (see [`policy_from_model`]).
 pub fn read_policy(path: &Path) -> Result<Net, Error> {
+    read_policy_and_reach(path).map(|(net, _)| net)
+}
+
+/// [`read_policy`], with how far the observation crops of the policy's training reached
+/// (its [`crate::VIEW_REACH_KEY`] metadata).
+pub fn read_policy_and_reach(path: &Path) -> Result<(Net, u32), Error> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_owned(),
         source,
@@ -24,7 +30,13 @@ pub fn read_policy(path: &Path) -> Result<Net, Error> {
     };
     let model =
         ModelProto::decode(bytes.as_slice()).map_err(|e| bad(format!("not an ONNX model: {e}")))?;
-    policy_from_model(&model).map_err(bad)
+    let reach = model
+        .metadata_props
+        .iter()
+        .find(|e| e.key.as_deref() == Some(crate::VIEW_REACH_KEY))
+        .and_then(|e| e.value.as_deref());
+    let reach = crate::parse_view_reach(reach).map_err(bad)?;
+    Ok((policy_from_model(&model).map_err(bad)?, reach))
 }
 
 /// The policy network whose weights `model` holds, if its graph is the one

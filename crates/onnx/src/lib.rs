@@ -13,9 +13,12 @@ pub mod proto;
 pub mod runtime;
 
 pub use export::{export_policy, net_model, policy_model, write_model, write_policy, NetExport};
-pub use import::{policy_from_model, read_policy};
+pub use import::{policy_from_model, read_policy, read_policy_and_reach};
 pub use policy::{check_config, OnnxPolicy, OnnxPolicyFactory};
-pub use runtime::{init_runtime, resolve_library, resolve_library_in, OnnxModel};
+pub use runtime::{
+    init_runtime, parse_view_reach, resolve_library, resolve_library_in, OnnxModel,
+    UNIFORM_VIEW_REACH, VIEW_REACH_KEY,
+};
 
 use std::path::PathBuf;
 

@@ -49,34 +49,46 @@ pub struct OnnxPolicyFactory {
 }
 
 impl OnnxPolicyFactory {
-    /// A factory for missions of `config`, which must have `crop == 21` (the network's input).
+    /// A factory for missions of `config`, which must fit the network ([`check_config`]).
     pub fn for_config(
         model: Arc<OnnxModel>,
         selection: ActionSelection,
         config: &MissionConfig,
     ) -> Result<Self, Error> {
-        check_config(config)?;
+        check_config(&model, config)?;
         Ok(Self { model, selection })
     }
 }
 
-/// Whether missions of `config` fit the network: `crop` must be 21.
-pub fn check_config(config: &MissionConfig) -> Result<(), Error> {
-    if config.crop as usize == IN_SIDE {
-        Ok(())
-    } else {
-        Err(Error::Config(format!(
+/// Whether missions of `config` fit `model`: `crop` must be 21 (the network's input side) and
+/// the crop must reach as far as the observations the model was trained on
+/// ([`OnnxModel::view_reach`]).
+pub fn check_config(model: &OnnxModel, config: &MissionConfig) -> Result<(), Error> {
+    if config.crop as usize != IN_SIDE {
+        return Err(Error::Config(format!(
             "an ONNX policy takes a 4x{IN_SIDE}x{IN_SIDE} observation, so `crop` must be \
              {IN_SIDE}; this mission has crop = {}",
             config.crop
-        )))
+        )));
     }
+    if config.view_reach() != model.view_reach() {
+        return Err(Error::Config(format!(
+            "{} was trained on crops reaching {} cells from the UAV, so `view_reach` must be \
+             {}; this mission's crop reaches {} (view_reach = {})",
+            model.path().display(),
+            model.view_reach(),
+            model.view_reach(),
+            config.view_reach(),
+            config.view_reach
+        )));
+    }
+    Ok(())
 }
 
 impl PolicyFactory for OnnxPolicyFactory {
     /// Panics if `config` fails [`check_config`].
     fn build(&self, config: &MissionConfig, _id: u16) -> Box<dyn Policy> {
-        if let Err(e) = check_config(config) {
+        if let Err(e) = check_config(&self.model, config) {
             panic!("{e}");
         }
         Box::new(OnnxPolicy::new(self.model.clone(), self.selection))

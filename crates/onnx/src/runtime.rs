@@ -170,6 +170,29 @@ fn read_dir_names(dir: &Path) -> Vec<String> {
 pub struct OnnxModel {
     path: PathBuf,
     session: Mutex<Session>,
+    view_reach: u32,
+}
+
+/// The `metadata_props` key of how many cells the observation crop of a policy's training
+/// reached from the UAV (`MissionConfig::view_reach`); a model without it was trained on the
+/// paper's crop, [`UNIFORM_VIEW_REACH`].
+pub const VIEW_REACH_KEY: &str = "argus.view_reach";
+
+/// The reach of the paper's 21 x 21 crop, one cell per pixel.
+pub const UNIFORM_VIEW_REACH: u32 = (IN_SIDE / 2) as u32;
+
+/// The crop reach a model's `metadata_props` value `value` of [`VIEW_REACH_KEY`] states.
+pub fn parse_view_reach(value: Option<&str>) -> Result<u32, String> {
+    let Some(v) = value else {
+        return Ok(UNIFORM_VIEW_REACH);
+    };
+    match v.parse::<u32>() {
+        Ok(r) if (UNIFORM_VIEW_REACH..=argus_core::MAX_VIEW_REACH).contains(&r) => Ok(r),
+        _ => Err(format!(
+            "metadata `{VIEW_REACH_KEY}` = {v:?}: must be a whole number in {UNIFORM_VIEW_REACH}..={}",
+            argus_core::MAX_VIEW_REACH
+        )),
+    }
 }
 
 impl fmt::Debug for OnnxModel {
@@ -209,12 +232,26 @@ impl OnnxModel {
             path: path.to_owned(),
             message,
         })?;
-        let model = Self {
+        let mut model = Self {
             path: path.to_owned(),
             session: Mutex::new(session),
+            view_reach: UNIFORM_VIEW_REACH,
         };
+        model.view_reach =
+            parse_view_reach(model.metadata(VIEW_REACH_KEY)?.as_deref()).map_err(|message| {
+                Error::Signature {
+                    path: path.to_owned(),
+                    message,
+                }
+            })?;
         model.check_outputs()?;
         Ok(model)
+    }
+
+    /// How many cells from the UAV the observation crops of its training reached
+    /// ([`VIEW_REACH_KEY`]).
+    pub fn view_reach(&self) -> u32 {
+        self.view_reach
     }
 
     /// The file it was loaded from.

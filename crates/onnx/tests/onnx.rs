@@ -251,3 +251,50 @@ fn factory_requires_crop_21_and_plays() {
         assert_eq!(format!("{runs:?}"), format!("{again:?}"));
     }
 }
+
+#[test]
+fn a_policy_runs_only_on_crops_that_reach_as_far_as_its_training_did() {
+    let net = random_policy(5);
+    let uniform = tmp("policy_uniform.onnx");
+    write_policy(&net, &uniform, &[]).unwrap();
+    let wide = tmp("policy_reach20.onnx");
+    write_policy(&net, &wide, &[(argus_onnx::VIEW_REACH_KEY, "20")]).unwrap();
+    let reach20 = MissionConfig {
+        view_reach: 20,
+        ..MissionConfig::default()
+    };
+    // A model without the key was trained on the paper's crop.
+    let model = Arc::new(OnnxModel::load(&uniform).unwrap());
+    assert_eq!(model.view_reach(), 10);
+    argus_onnx::check_config(&model, &MissionConfig::default()).unwrap();
+    let e = argus_onnx::check_config(&model, &reach20)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("view_reach") && e.contains("10"), "{e}");
+    let model = Arc::new(OnnxModel::load(&wide).unwrap());
+    assert_eq!(model.view_reach(), 20);
+    argus_onnx::check_config(&model, &reach20).unwrap();
+    let e =
+        OnnxPolicyFactory::for_config(model, ActionSelection::Greedy, &MissionConfig::default())
+            .unwrap_err()
+            .to_string();
+    assert!(
+        e.contains("view_reach must be 20") || e.contains("`view_reach` must be 20"),
+        "{e}"
+    );
+    assert_eq!(
+        argus_onnx::read_policy_and_reach(&wide).unwrap(),
+        (net.clone(), 20)
+    );
+    // A value that is not a reach is refused when the model is loaded, naming the key.
+    for bad in ["9", "wide", "100000"] {
+        let path = tmp("policy_bad_reach.onnx");
+        write_policy(&net, &path, &[(argus_onnx::VIEW_REACH_KEY, bad)]).unwrap();
+        let e = OnnxModel::load(&path).unwrap_err().to_string();
+        assert!(e.contains(argus_onnx::VIEW_REACH_KEY), "{bad}: {e}");
+        let e = argus_onnx::read_policy_and_reach(&path)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(argus_onnx::VIEW_REACH_KEY), "{bad}: {e}");
+    }
+}

@@ -120,13 +120,7 @@ impl Trainer {
     pub fn resume(path: &Path, ppo_episodes: Option<u64>) -> Result<Self, TrainError> {
         let data = std::fs::read(path).map_err(|e| err(path, e))?;
         let st = SafeTensors::deserialize(&data).map_err(|e| err(path, e))?;
-        let (_, header) = SafeTensors::read_metadata(&data).map_err(|e| err(path, e))?;
-        let json = header
-            .metadata()
-            .as_ref()
-            .and_then(|m| m.get(STATE_KEY))
-            .ok_or_else(|| err(path, "not an Argus trainer checkpoint (no state)"))?;
-        let state: State = serde_json::from_str(json).map_err(|e| err(path, e))?;
+        let state = read_state(&data, path)?;
         let mut ppo = state.ppo;
         if let Some(n) = ppo_episodes {
             ppo.episodes = n;
@@ -156,15 +150,23 @@ impl Trainer {
     pub fn start_from(&mut self, path: &Path) -> Result<(), TrainError> {
         let data = std::fs::read(path).map_err(|e| err(path, e))?;
         let st = SafeTensors::deserialize(&data).map_err(|e| err(path, e))?;
+        self.same_view(read_state(&data, path)?.mission.view_reach(), path)?;
         self.policy = read_net(&st, "policy", ACTIONS, path)?;
         self.value = read_net(&st, "value", 1, path)?;
         Ok(())
     }
 
     /// Starts this (fresh) trainer's policy from `net`, read from `source` (a shipped
-    /// policy's ONNX file); the value net keeps its fresh weights. Refused unless `net` has
-    /// one output per action.
-    pub fn start_policy_from(&mut self, net: Net, source: &Path) -> Result<(), TrainError> {
+    /// policy's ONNX file) and trained on crops reaching `view_reach` cells; the value net
+    /// keeps its fresh weights. Refused unless `net` has one output per action and this
+    /// run's crops reach as far.
+    pub fn start_policy_from(
+        &mut self,
+        net: Net,
+        view_reach: u32,
+        source: &Path,
+    ) -> Result<(), TrainError> {
+        self.same_view(view_reach, source)?;
         if net.out != ACTIONS {
             return Err(err(
                 source,
@@ -177,4 +179,31 @@ impl Trainer {
         self.policy = net;
         Ok(())
     }
+
+    /// Refuses weights from `source`, trained on crops reaching `view_reach` cells, unless
+    /// this run's crops reach as far (the same pixels then mean the same cells).
+    fn same_view(&self, view_reach: u32, source: &Path) -> Result<(), TrainError> {
+        let ours = self.mission.view_reach();
+        if view_reach == ours {
+            return Ok(());
+        }
+        Err(err(
+            source,
+            format!(
+                "trained on crops reaching {view_reach} cells (view_reach), this run's reach \
+                 {ours}: set view_reach = {view_reach}"
+            ),
+        ))
+    }
+}
+
+/// The trainer state in the metadata of the checkpoint `data` (read from `path`).
+fn read_state(data: &[u8], path: &Path) -> Result<State, TrainError> {
+    let (_, header) = SafeTensors::read_metadata(data).map_err(|e| err(path, e))?;
+    let json = header
+        .metadata()
+        .as_ref()
+        .and_then(|m| m.get(STATE_KEY))
+        .ok_or_else(|| err(path, "not an Argus trainer checkpoint (no state)"))?;
+    serde_json::from_str(json).map_err(|e| err(path, e))
 }

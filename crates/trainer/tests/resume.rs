@@ -170,4 +170,21 @@ fn a_warm_start_takes_the_nets_and_nothing_else() {
         missing.to_string().contains("none.safetensors"),
         "{missing}"
     );
+    // Nets trained on crops of another reach are refused: their pixels mean other cells.
+    let wide = argus_core::MissionConfig {
+        view_reach: 20,
+        ..b.mission.clone()
+    };
+    let mut c = Trainer::new(wide, other).unwrap();
+    let before = c.policy.clone();
+    let e = c.start_from(&path).unwrap_err().to_string();
+    assert!(e.contains("view_reach = 10"), "{e}");
+    let e = c
+        .start_policy_from(a.policy.clone(), 10, &path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("view_reach = 10"), "{e}");
+    assert_eq!(c.policy, before, "nothing taken");
+    c.start_policy_from(a.policy.clone(), 20, &path).unwrap();
+    assert_eq!(c.policy, a.policy);
 }
