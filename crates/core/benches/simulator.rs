@@ -552,6 +552,11 @@ fn maps(c: &mut Criterion) {
     group.bench_function("write_observation_one_uav", |b| {
         b.iter(|| receiver.write_observation(0, black_box(centre), t, p, black_box(&mut out)))
     });
+    // The crop reaching 20 cells at the same size (view_reach = 20: 41 x 41 cells).
+    let wide = ObsParams { reach: 20, ..p };
+    group.bench_function("write_observation_one_uav_reach_20", |b| {
+        b.iter(|| receiver.write_observation(0, black_box(centre), t, wide, black_box(&mut out)))
+    });
     group.finish();
 }
 
