@@ -215,14 +215,14 @@ fn nodes_whose_world_is_gone_give_up_amid_another_missions_traffic() {
     let mut swarm = Swarm::new("orphans");
     let a = swarm.team.clone();
     let b = swarm.team("test-orphans");
-    // The first mission in real time (10 Hz, 200 steps): its traffic goes on for 20 s.
+    // The first mission in real time (5 Hz, 200 steps): its traffic goes on for 40 s.
     let uavs = format!("uavs={UAVS}");
     swarm.spawn_for(
         &a,
         "a_world_node",
         Some("world"),
         &bin("world_node"),
-        &["--set", &uavs, "--seed", "7", "--rate-hz", "10"],
+        &["--set", &uavs, "--seed", "7", "--rate-hz", "5"],
     );
     swarm.spawn_followers_for(&a, "a_", "pamts");
     let idle = ["--idle-timeout-s", "2"];
