@@ -286,9 +286,9 @@ fn send_copies<M: Clone>(copies: usize, msg: M, mut send: impl FnMut(M)) {
 }
 
 /// Takes messages until `done` or `until`, calling `again` to repeat the requests not yet
-/// answered whenever a resend is due. The clock decides, not the traffic: a stream of
-/// messages that answer nothing (another mission's, forgeries) neither holds back a resend
-/// nor stretches the phase past `until`.
+/// answered whenever a resend is due: `wait` after the last accepted answer. The clock
+/// decides, not the traffic: a stream of messages that answer nothing (another mission's,
+/// forgeries) neither holds back a resend nor stretches the phase past `until`.
 async fn collect<L: WorldLink>(
     world: &mut WorldRuntime,
     link: &mut L,
@@ -313,7 +313,10 @@ async fn collect<L: WorldLink>(
             next = now + wait;
         }
         if let Some(msg) = link.recv(next.min(until)).await {
-            take(world, msg);
+            if take(world, msg) {
+                // Progress: the repeat waits for a pause in this mission's answers.
+                next = next.max(Instant::now() + wait);
+            }
         }
     }
     if done(world) {
@@ -321,7 +324,8 @@ async fn collect<L: WorldLink>(
     }
 }
 
-fn take(world: &mut WorldRuntime, msg: Incoming) {
+/// Hands `msg` to the world; whether it was accepted.
+fn take(world: &mut WorldRuntime, msg: Incoming) -> bool {
     let result = match msg {
         Incoming::Tiles(m) => world.on_tiles(m),
         Incoming::Action(m) => world.on_action(m),
@@ -329,10 +333,14 @@ fn take(world: &mut WorldRuntime, msg: Incoming) {
         Incoming::Rejected(why) => {
             world.count_rejected();
             tracing::warn!("refused a message: {why}");
-            return;
+            return false;
         }
     };
-    if let Err(e) = result {
-        tracing::warn!("refused a message: {e}");
+    match result {
+        Ok(()) => true,
+        Err(e) => {
+            tracing::warn!("refused a message: {e}");
+            false
+        }
     }
 }
