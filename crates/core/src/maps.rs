@@ -26,6 +26,10 @@ pub type CellMask = u64;
 pub const ALL_CELLS: CellMask = CellMask::MAX >> (64 - TILE_CELLS);
 
 const _: () = assert!(TILE_CELLS <= 64, "a tile's cells fit a CellMask");
+const _: () = assert!(
+    TILE_CELLS.is_multiple_of(8),
+    "a tile's cells come in groups of 8 lanes"
+);
 
 /// Version of a change made by sensing at step `t`.
 pub const fn sense_version(t: u32) -> u32 {
@@ -519,7 +523,16 @@ impl MapDelta {
     pub fn push_tile(&mut self, id: u32, mask: CellMask, tile: &[u16]) {
         self.tile_ids.push(id);
         self.tile_masks.push(mask);
-        for_each_cell(mask, |c| self.stamps.push(tile[c]));
+        if mask == ALL_CELLS {
+            self.stamps.extend_from_slice(&tile[..TILE_CELLS]);
+            return;
+        }
+        let start = self.stamps.len();
+        self.stamps.resize(start + mask.count_ones() as usize, 0);
+        let mut out = self.stamps[start..].iter_mut();
+        for_each_cell(mask, |c| {
+            *out.next().expect("one slot per selected cell") = tile[c];
+        });
     }
 
     /// Every included tile: its id, mask and the stamps of its selected cells, for a delta
@@ -546,6 +559,40 @@ pub fn for_each_cell(mask: CellMask, mut f: impl FnMut(usize)) {
         f(bits.trailing_zeros() as usize);
         bits &= bits - 1;
     }
+}
+
+/// The cells of a tile where `theirs` is newer than `known` (both `TILE_CELLS` stamps).
+/// Compiled for each SIMD instruction set and picked at run time: eight lanes are compared at
+/// a time into bytes of 0 or 1, which one multiplication gathers into eight mask bits.
+#[multiversion::multiversion(targets = "simd")]
+pub fn newer_cells(theirs: &[u16], known: &[u16]) -> CellMask {
+    // Byte i (0 or 1) of a u64 times this lands at bit 56 + i, and no two products overlap.
+    const GATHER: u64 = 0x0102_0408_1020_4080;
+    let mut mask: CellMask = 0;
+    for (k, (s, r)) in theirs[..TILE_CELLS]
+        .chunks_exact(8)
+        .zip(known[..TILE_CELLS].chunks_exact(8))
+        .enumerate()
+    {
+        let mut bytes = [0u8; 8];
+        for ((b, s), r) in bytes.iter_mut().zip(s).zip(r) {
+            *b = u8::from(s > r);
+        }
+        let bits = u64::from_le_bytes(bytes).wrapping_mul(GATHER) >> 56;
+        mask |= bits << (8 * k);
+    }
+    mask
+}
+
+/// Raises `dst` to at least `src`, element-wise (equal lengths); whether any element changed.
+#[multiversion::multiversion(targets = "simd")]
+pub fn raise_stamps(dst: &mut [u16], src: &[u16]) -> bool {
+    let mut changed = 0u16;
+    for (d, &s) in dst.iter_mut().zip(src) {
+        changed |= u16::from(s > *d);
+        *d = (*d).max(s);
+    }
+    changed != 0
 }
 
 /// Checks a delta against a tiling, the numbers of UAV and target ids and the receiver's step

@@ -15,8 +15,8 @@
 
 use crate::geometry::{Cell, Grid};
 use crate::maps::{
-    check_delta, for_each_cell, merge_version, CellMask, DeltaError, MapDelta, Sighting,
-    SightingTable, TileLayout, ALL_CELLS, TILE_CELLS,
+    check_delta, for_each_cell, merge_version, newer_cells, raise_stamps, DeltaError, MapDelta,
+    Sighting, SightingTable, TileLayout, ALL_CELLS, TILE_CELLS,
 };
 
 /// What one receiver will hold once it has merged the deliveries made to it so far this step,
@@ -105,20 +105,18 @@ impl Mirror {
     fn raise(&mut self, d: &MapDelta, version: u32) {
         for (id, mask, stamps) in d.tiles() {
             let tile = &mut self.stamps[id * TILE_CELLS..(id + 1) * TILE_CELLS];
-            let mut changed = false;
-            if mask == ALL_CELLS {
-                for (m, &s) in tile.iter_mut().zip(stamps) {
-                    changed |= s > *m;
-                    *m = (*m).max(s);
-                }
+            let changed = if mask == ALL_CELLS {
+                raise_stamps(tile, stamps)
             } else {
+                let mut changed = false;
                 let mut next = stamps.iter();
                 for_each_cell(mask, |c| {
                     let s = *next.next().expect("one stamp per selected cell");
                     changed |= s > tile[c];
                     tile[c] = tile[c].max(s);
                 });
-            }
+                changed
+            };
             if changed {
                 self.tile_version[id] = self.tile_version[id].max(version);
             }
@@ -223,10 +221,7 @@ impl Relay {
                 &own.stamps[cells.clone()]
             };
             // The cells that tell the receiver something: only they are sent.
-            let mut mask: CellMask = 0;
-            for (c, (s, r)) in theirs.iter().zip(known).enumerate() {
-                mask |= CellMask::from(s > r) << c;
-            }
+            let mask = newer_cells(theirs, known);
             if mask == 0 {
                 continue;
             }
@@ -234,8 +229,8 @@ impl Relay {
                 promised.stamps[cells.clone()].copy_from_slice(&own.stamps[cells.clone()]);
                 promised.tile_gen[id] = generation;
             }
-            let p = &mut promised.stamps[cells.clone()];
-            for_each_cell(mask, |c| p[c] = theirs[c]);
+            // The promise takes the sent cells: exactly where `theirs` is the larger.
+            raise_stamps(&mut promised.stamps[cells.clone()], theirs);
             out.push_tile(id as u32, mask, theirs);
         }
         m.uavs.for_each_changed(done, m.step, |s| {

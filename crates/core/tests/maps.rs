@@ -2,7 +2,9 @@
 //! float recursion, crops equal a dense reference.
 
 use argus_core::geometry::{Cell, Footprint, Grid};
-use argus_core::maps::{decayed, Fovea, Knowledge, MapDelta, ObsParams};
+use argus_core::maps::{
+    decayed, newer_cells, raise_stamps, CellMask, Fovea, Knowledge, MapDelta, ObsParams, TILE_CELLS,
+};
 use argus_core::FovShape;
 use proptest::prelude::*;
 
@@ -361,5 +363,31 @@ proptest! {
                 me.merge(&full, t).unwrap();
             }
         }
+    }
+}
+
+proptest! {
+    /// The SIMD tile kernels of the relay and the merges equal their scalar definitions,
+    /// stamps drawn from a few values so that ties are common.
+    #[test]
+    fn the_tile_kernels_equal_their_definitions(
+        theirs in prop::collection::vec(0u16..4, TILE_CELLS),
+        known in prop::collection::vec(0u16..4, TILE_CELLS),
+        extreme in any::<bool>(),
+    ) {
+        let lift = |v: &[u16]| -> Vec<u16> {
+            v.iter().map(|&s| if extreme && s == 3 { u16::MAX } else { s }).collect()
+        };
+        let (theirs, known) = (lift(&theirs), lift(&known));
+        let mut mask: CellMask = 0;
+        for c in 0..TILE_CELLS {
+            mask |= CellMask::from(theirs[c] > known[c]) << c;
+        }
+        prop_assert_eq!(newer_cells(&theirs, &known), mask);
+        let mut raised = known.clone();
+        let changed = raise_stamps(&mut raised, &theirs);
+        let max: Vec<u16> = theirs.iter().zip(&known).map(|(a, b)| *a.max(b)).collect();
+        prop_assert_eq!(raised, max);
+        prop_assert_eq!(changed, mask != 0);
     }
 }
