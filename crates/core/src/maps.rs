@@ -587,6 +587,7 @@ pub fn newer_cells(theirs: &[u16], known: &[u16]) -> CellMask {
 /// Raises `dst` to at least `src`, element-wise (equal lengths); whether any element changed.
 #[multiversion::multiversion(targets = "simd")]
 pub fn raise_stamps(dst: &mut [u16], src: &[u16]) -> bool {
+    debug_assert_eq!(dst.len(), src.len(), "one stamp per element");
     let mut changed = 0u16;
     for (d, &s) in dst.iter_mut().zip(src) {
         changed |= u16::from(s > *d);
