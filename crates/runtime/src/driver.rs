@@ -286,9 +286,10 @@ fn send_copies<M: Clone>(copies: usize, msg: M, mut send: impl FnMut(M)) {
 }
 
 /// Takes messages until `done` or `until`, calling `again` to repeat the requests not yet
-/// answered whenever a resend is due: `wait` after the last accepted answer. The clock
-/// decides, not the traffic: a stream of messages that answer nothing (another mission's,
-/// forgeries) neither holds back a resend nor stretches the phase past `until`.
+/// answered whenever a resend is due: `wait` after the later of the last repeat and the last
+/// accepted answer (`wait` doubling with each repeat). Refused messages (another mission's,
+/// forgeries) count for nothing: they neither hold back a resend nor stretch the phase past
+/// `until`.
 async fn collect<L: WorldLink>(
     world: &mut WorldRuntime,
     link: &mut L,
