@@ -7,8 +7,8 @@ use argus_core::{evaluate, ActionSelection, MetricsSummary};
 use argus_plots::{self as plot, Point, Series};
 use argus_policies::PolicySpec;
 use argus_trainer::{
-    Imitation, ImitationConfig, ImitationStats, NetPolicyFactory, PpoConfig, Trainer, UpdateStats,
-    Varied,
+    Critic, Imitation, ImitationConfig, ImitationStats, NetPolicyFactory, PpoConfig, Trainer,
+    UpdateStats, Varied,
 };
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -146,6 +146,11 @@ pub struct TrainArgs {
     /// PPO episodes over which the kickstarting weight falls to 0.
     #[arg(long, default_value_t = 1000)]
     pub kickstart_episodes: u64,
+    /// What the value net sees: `own`, the UAV's observation (the paper), or `team`, a
+    /// centralised critic's view of the whole grid's truth at the same shape (training only;
+    /// the policy still sees its own observation). Comes from the checkpoint when resuming.
+    #[arg(long, value_name = "own|team", value_parser = parse_critic)]
+    pub critic: Option<Critic>,
     /// Mission of the training episodes; its seed is offset by 1,000,000.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -188,6 +193,14 @@ pub struct LogRow {
     pub wall_s: f64,
 }
 
+fn parse_critic(text: &str) -> Result<Critic, String> {
+    match text {
+        "own" => Ok(Critic::Own),
+        "team" => Ok(Critic::Team),
+        _ => Err(format!("`{text}`: the critic is `own` or `team`")),
+    }
+}
+
 fn parse_vary(text: &str) -> Result<Vec<Varied>, String> {
     if text == "sweeps" {
         return Ok(Varied::paper_ranges());
@@ -228,6 +241,7 @@ fn ppo_config(a: &TrainArgs) -> PpoConfig {
             0.0
         },
         teacher_episodes: a.kickstart_episodes,
+        critic: a.critic.unwrap_or_default(),
     }
 }
 
@@ -411,8 +425,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             args.checkpoint_every
         );
     }
-    // An ONNX policy to start from is read before --out is touched: a file that is not one is
-    // refused while the folder's earlier run is still there.
+    // A fresh run's trainer and its warm start are made before --out is touched: a bad
+    // setting or a file to start from that does not fit is refused while the folder's
+    // earlier run is still there.
     let mut init_policy = None;
     if let Some(init) = &args.init {
         if args.resume || args.imitate.is_some() {
@@ -435,6 +450,29 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         Some(teacher) => Some((teacher, imitation_phase(args, teacher)?)),
         None => None,
     };
+    if args.resume && !args.vary.is_empty() {
+        bail!("--vary comes from the checkpoint when resuming; leave it out");
+    }
+    if args.resume && args.kickstart.is_some() {
+        bail!("--kickstart comes from the checkpoint when resuming; leave it out");
+    }
+    if args.resume && args.critic.is_some() {
+        bail!("--critic comes from the checkpoint when resuming; leave it out");
+    }
+    let fresh = if args.resume {
+        None
+    } else {
+        let mut mission = args.scenario.load()?;
+        mission.seed = mission.seed.wrapping_add(TRAIN_SEED_OFFSET);
+        let vary = args.vary.iter().flatten().cloned().collect();
+        let mut trainer = Trainer::with_ranges(mission, vary, ppo_config(args))?;
+        match (&args.init, init_policy) {
+            (Some(init), Some((net, reach))) => trainer.start_policy_from(net, reach, init)?,
+            (Some(init), None) => trainer.start_from(init)?,
+            (None, _) => {}
+        }
+        Some(trainer)
+    };
     plot::ensure_font()?;
     let holds_a_run = std::fs::read_dir(&args.out).is_ok_and(|mut d| d.next().is_some());
     if holds_a_run && !args.resume {
@@ -452,25 +490,10 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let checkpoint = args.out.join("checkpoint.safetensors");
     let log_path = args.out.join("log.csv");
-    if args.resume && !args.vary.is_empty() {
-        bail!("--vary comes from the checkpoint when resuming; leave it out");
-    }
-    if args.resume && args.kickstart.is_some() {
-        bail!("--kickstart comes from the checkpoint when resuming; leave it out");
-    }
-    let mut trainer = if args.resume {
-        Trainer::resume(&checkpoint, Some(args.episodes))?
-    } else {
-        let mut mission = args.scenario.load()?;
-        mission.seed = mission.seed.wrapping_add(TRAIN_SEED_OFFSET);
-        let vary = args.vary.iter().flatten().cloned().collect();
-        Trainer::with_ranges(mission, vary, ppo_config(args))?
+    let mut trainer = match fresh {
+        Some(trainer) => trainer,
+        None => Trainer::resume(&checkpoint, Some(args.episodes))?,
     };
-    match (&args.init, init_policy) {
-        (Some(init), Some((net, reach))) => trainer.start_policy_from(net, reach, init)?,
-        (Some(init), None) => trainer.start_from(init)?,
-        (None, _) => {}
-    }
     if let Some(name) = trainer.ppo.teacher.clone() {
         let teacher: PolicySpec = name
             .parse()

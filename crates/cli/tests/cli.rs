@@ -677,6 +677,10 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
     let garbage = format!("--episodes 1 --force --init {}", garbage.display());
     let resumed = format!("--episodes 2 --resume --init {}", saved.display());
     let inside = format!("--episodes 1 --force --init {dir}/checkpoint.safetensors");
+    let other_critic = format!(
+        "--episodes 1 --force --critic team --init {}",
+        saved.display()
+    );
     for (extra, needle) in [
         (resumed.as_str(), "leave out --resume"),
         (inside.as_str(), "outside --out"),
@@ -693,17 +697,29 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
             "--episodes 2 --force --kickstart pamts --kickstart-episodes 0",
             "`teacher_episodes` = 0",
         ),
+        (
+            "--episodes 6 --resume --critic team",
+            "--critic comes from the checkpoint",
+        ),
+        (other_critic.as_str(), "pass --critic own"),
+        ("--episodes 1 --force --critic bogus", "`own` or `team`"),
     ] {
         let o = train(extra);
         assert!(!o.status.success(), "{extra} accepted");
         assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
-        if extra == garbage {
+        if extra == garbage || extra == other_critic {
             assert!(
                 run.join("run.json").is_file(),
                 "--force kept the run it refused to replace"
             );
         }
     }
+    // The team critic trains, and the run says so.
+    let o = train("--episodes 1 --force --critic team");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["ppo"]["critic"], "team", "{info}");
     std::fs::remove_dir_all(&run).unwrap();
 }
 

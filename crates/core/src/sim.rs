@@ -203,6 +203,12 @@ impl Mission {
         }
     }
 
+    /// Writes every UAV's team view into `out` (`M` samples of `4 * crop * crop`, by id):
+    /// the centralised critic's input ([`World::write_team_views`]).
+    pub fn observe_team(&self, out: &mut [f32]) {
+        self.world.write_team_views(self.config.crop as usize, out);
+    }
+
     /// The metrics so far (final once [`Self::is_done`]).
     pub fn metrics(&self) -> EpisodeMetrics {
         self.world.metrics()
@@ -353,6 +359,16 @@ impl VecMission {
             .par_iter()
             .zip(out.par_chunks_mut(n))
             .for_each(|(mission, o)| mission.observe(o));
+    }
+
+    /// Writes every sample's team view into `out` (`agents() * obs_len()` floats), as
+    /// [`Mission::observe_team`].
+    pub fn observe_team(&self, out: &mut [f32]) {
+        let n = self.obs_len() * self.config.uavs as usize;
+        self.missions
+            .par_iter()
+            .zip(out.par_chunks_mut(n))
+            .for_each(|(mission, o)| mission.observe_team(o));
     }
 
     /// Whether the current episodes have ended (all share T).

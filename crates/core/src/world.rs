@@ -206,6 +206,69 @@ impl World {
         }
     }
 
+    /// Writes every UAV's team view into `out` (`M` samples of `4 * side * side` floats, by
+    /// id): what a centralised critic sees in training (docs/model.md §8, `--critic team`),
+    /// never a policy. The whole grid in the world's frame, cell `(x, y)` in pixel
+    /// `(x * side / C_L, y * side / C_W)`: plane 1 marks the UAV's own pixel, plane 2 holds
+    /// the mean recency fraction `(t_stamp - 1) / t` of the global stamps over the pixel's
+    /// cells (0 for a pixel without cells), planes 3 and 4 count the other UAVs and the
+    /// targets in the pixel.
+    pub fn write_team_views(&self, side: usize, out: &mut [f32]) {
+        let plane = side * side;
+        let m = self.uav_cells.len();
+        assert_eq!(
+            out.len(),
+            m * 4 * plane,
+            "team views must hold M x 4 x side x side"
+        );
+        let pixel = |c: Cell| {
+            let px = c.x as usize * side / self.grid.length as usize;
+            let py = c.y as usize * side / self.grid.width as usize;
+            px * side + py
+        };
+        // The planes every UAV shares: recency means, and all UAVs and targets.
+        let mut recency = vec![0.0f32; plane];
+        let mut cells = vec![0u32; plane];
+        let inv_t = if self.step == 0 {
+            0.0
+        } else {
+            1.0 / self.step as f32
+        };
+        let w = self.grid.width as usize;
+        let column: Vec<usize> = (0..w).map(|y| y * side / w).collect();
+        for (x, row) in self.stamps.raw().chunks_exact(w).enumerate() {
+            let px = x * side / self.grid.length as usize;
+            for (&s, &py) in row.iter().zip(&column) {
+                recency[px * side + py] += f32::from(s.saturating_sub(1)) * inv_t;
+                cells[px * side + py] += 1;
+            }
+        }
+        for (r, &n) in recency.iter_mut().zip(&cells) {
+            if n > 0 {
+                *r /= n as f32;
+            }
+        }
+        let mut uavs = vec![0.0f32; plane];
+        for &c in &self.uav_cells {
+            uavs[pixel(c)] += 1.0;
+        }
+        let mut targets = vec![0.0f32; plane];
+        for &c in &self.target_cells {
+            targets[pixel(c)] += 1.0;
+        }
+        for (&own, o) in self.uav_cells.iter().zip(out.chunks_exact_mut(4 * plane)) {
+            let (o1, rest) = o.split_at_mut(plane);
+            let (o2, rest) = rest.split_at_mut(plane);
+            let (o3, o4) = rest.split_at_mut(plane);
+            o1.fill(0.0);
+            o1[pixel(own)] = 1.0;
+            o2.copy_from_slice(&recency);
+            o3.copy_from_slice(&uavs);
+            o3[pixel(own)] -= 1.0;
+            o4.copy_from_slice(&targets);
+        }
+    }
+
     /// Running average observation rate eta_t = (1/(N t)) sum_j sum_{tau<=t} O_tau(v_j);
     /// 0 at t = 0 or without targets.
     pub fn running_eta(&self) -> f64 {

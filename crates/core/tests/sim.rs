@@ -373,3 +373,72 @@ fn with_the_fov_inside_communication_range_mu_from_fov_changes_nothing() {
         .zip(off.agents())
         .any(|(a, b)| a.knowledge().uavs() != b.knowledge().uavs()));
 }
+
+/// Plays `steps` steps of `config` with [`Wander`] and returns the mission.
+fn wandered(config: MissionConfig, steps: u32) -> Mission {
+    let mut mission = Mission::new(config).unwrap();
+    let m = mission.config().uavs as usize;
+    let mut policies: Vec<Box<dyn Policy>> =
+        (0..m as u16).map(|i| wander(mission.config(), i)).collect();
+    let mut actions = vec![Action::STAY; m];
+    for _ in 0..steps {
+        mission.act(&mut policies, &mut actions);
+        mission.step(&actions);
+    }
+    mission
+}
+
+#[test]
+fn the_team_view_marks_the_uav_counts_the_others_and_the_targets_and_averages_the_stamps() {
+    // 42 x 42 cells on 21 x 21 pixels: each pixel holds 2 x 2 cells, so the mean of plane 2
+    // is the global beta_t.
+    let config = MissionConfig {
+        grid_length: 42,
+        grid_width: 42,
+        uavs: 4,
+        targets: 6,
+        steps: 40,
+        seed: 3,
+        ..MissionConfig::default()
+    };
+    let mission = wandered(config, 25);
+    let plane = 21 * 21;
+    let mut out = vec![f32::NAN; 4 * 4 * plane];
+    mission.observe_team(&mut out);
+    let world = mission.world();
+    for (i, o) in out.chunks_exact(4 * plane).enumerate() {
+        let own = world.uav_cells()[i];
+        let sum = |p: usize| o[p * plane..(p + 1) * plane].iter().sum::<f32>();
+        assert_eq!(sum(0), 1.0, "one own mark");
+        assert_eq!(o[(own.x / 2 * 21 + own.y / 2) as usize], 1.0);
+        assert_eq!(sum(2), 3.0, "the other UAVs");
+        assert_eq!(sum(3), 6.0, "every target");
+        let mean = f64::from(sum(1)) / plane as f64;
+        assert!((mean - world.running_beta()).abs() < 1e-5, "{mean}");
+        assert!(o[plane..2 * plane]
+            .iter()
+            .all(|&r| (0.0..=1.0).contains(&r)));
+        assert!(world.running_beta() > 0.0);
+    }
+    // A grid smaller than the view: a cell per pixel at most, the rest 0.
+    let config = MissionConfig {
+        grid_length: 9,
+        grid_width: 12,
+        uavs: 3,
+        targets: 2,
+        steps: 10,
+        sensing_range: 2.0,
+        seed: 4,
+        ..MissionConfig::default()
+    };
+    let mission = wandered(config, 6);
+    let mut out = vec![f32::NAN; 3 * 4 * plane];
+    mission.observe_team(&mut out);
+    let cells = (9 * 12) as f64;
+    for o in out.chunks_exact(4 * plane) {
+        let recency: f64 = o[plane..2 * plane].iter().map(|&r| f64::from(r)).sum();
+        assert!((recency / cells - mission.world().running_beta()).abs() < 1e-5);
+        assert_eq!(o[2 * plane..3 * plane].iter().sum::<f32>(), 2.0);
+        assert_eq!(o[3 * plane..].iter().sum::<f32>(), 2.0);
+    }
+}

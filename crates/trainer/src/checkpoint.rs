@@ -150,7 +150,20 @@ impl Trainer {
     pub fn start_from(&mut self, path: &Path) -> Result<(), TrainError> {
         let data = std::fs::read(path).map_err(|e| err(path, e))?;
         let st = SafeTensors::deserialize(&data).map_err(|e| err(path, e))?;
-        self.same_view(read_state(&data, path)?.mission.view_reach(), path)?;
+        let state = read_state(&data, path)?;
+        self.same_view(state.mission.view_reach(), path)?;
+        if state.ppo.critic != self.ppo.critic {
+            return Err(err(
+                path,
+                format!(
+                    "its value net is the `{}` critic's, this run's is `{}`: pass --critic {}, \
+                     or start from the policy alone (its .onnx export)",
+                    state.ppo.critic.name(),
+                    self.ppo.critic.name(),
+                    state.ppo.critic.name()
+                ),
+            ));
+        }
         self.policy = read_net(&st, "policy", ACTIONS, path)?;
         self.value = read_net(&st, "value", 1, path)?;
         Ok(())

@@ -185,15 +185,15 @@ fn collect(
     let b = sim.agents();
     let steps = sim.config().steps as usize;
     let buf: &mut Rollout = &mut trainer.buf;
-    buf.start(steps, b);
+    buf.start(steps, b, trainer.ppo.critic);
     let mut ws = Workspace::default();
     let mut probs = vec![0.0; b * ACTIONS];
     let mut labels = vec![Action::STAY; b];
     let mut played = vec![Action::STAY; b];
     let mut agreed = 0usize;
     for t in 0..steps {
-        let obs = &mut buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
-        sim.observe(obs);
+        buf.observe(sim, t, b);
+        let obs = &buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
         sim.act_with(teachers, &mut labels);
         trainer.policy.forward(obs, b, &mut ws);
         softmax(ws.output(), ACTIONS, &mut probs);
@@ -210,7 +210,7 @@ fn collect(
         }
         sim.step(&played, &mut buf.rewards[t * b..(t + 1) * b]);
     }
-    sim.observe(&mut buf.obs[steps * b * IN_LEN..(steps + 1) * b * IN_LEN]);
+    buf.observe(sim, steps, b);
     buf.evaluate(&trainer.value, b, &trainer.ppo, &mut ws);
     agreed as f64 / (steps * b).max(1) as f64
 }
@@ -225,7 +225,7 @@ impl Learner {
         buf: &Rollout,
         idx: &[usize],
     ) -> f64 {
-        self.gather(buf, idx);
+        self.gather(&buf.obs, idx);
         let n = idx.len();
         net.forward(&self.obs, n, &mut self.ws);
         self.probs.resize(n * ACTIONS, 0.0);

@@ -70,6 +70,32 @@ pub struct PpoConfig {
     /// PPO episodes over which the weight falls linearly to 0.
     #[serde(default)]
     pub teacher_episodes: u64,
+    /// What the value net sees (the paper: the UAV's own observation).
+    #[serde(default)]
+    pub critic: Critic,
+}
+
+/// The value net's input (docs/model.md §8). The policy always sees the UAV's own
+/// observation; only training uses the value net.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Critic {
+    /// The UAV's own 4 x 21 x 21 observation, as the paper's value net.
+    #[default]
+    Own,
+    /// A centralised critic: the UAV's team view, the whole grid's truth at the same shape
+    /// ([`argus_core::World::write_team_views`]).
+    Team,
+}
+
+impl Critic {
+    /// The name `--critic` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Critic::Own => "own",
+            Critic::Team => "team",
+        }
+    }
 }
 
 fn paper_gae_lambda() -> f64 {
@@ -96,6 +122,7 @@ impl Default for PpoConfig {
             teacher: None,
             teacher_weight: 0.0,
             teacher_episodes: 0,
+            critic: Critic::Own,
         }
     }
 }
@@ -286,6 +313,8 @@ pub struct Trainer {
 #[derive(Default)]
 struct Rollout {
     obs: Vec<f32>,
+    /// The value net's inputs when they are not `obs` (the team critic; empty otherwise).
+    team: Vec<f32>,
     actions: Vec<u8>,
     logp: Vec<f32>,
     rewards: Vec<f32>,
@@ -300,8 +329,12 @@ struct Rollout {
 
 impl Rollout {
     /// Empties the buffer for an episode of `steps` steps over `b` slots.
-    fn start(&mut self, steps: usize, b: usize) {
+    fn start(&mut self, steps: usize, b: usize, critic: Critic) {
         self.obs.resize((steps + 1) * b * IN_LEN, 0.0);
+        match critic {
+            Critic::Own => self.team.clear(),
+            Critic::Team => self.team.resize((steps + 1) * b * IN_LEN, 0.0),
+        }
         self.actions.clear();
         self.logp.clear();
         self.labels.clear();
@@ -309,19 +342,40 @@ impl Rollout {
         self.rewards.resize(steps * b, 0.0);
     }
 
+    /// Writes the observations of step `t` (`b` slots) from `sim`, with the team views when
+    /// the buffer was started for the team critic.
+    fn observe(&mut self, sim: &VecMission, t: usize, b: usize) {
+        let at = t * b * IN_LEN..(t + 1) * b * IN_LEN;
+        if !self.team.is_empty() {
+            sim.observe_team(&mut self.team[at.clone()]);
+        }
+        sim.observe(&mut self.obs[at]);
+    }
+
+    /// What the value net reads: the team views, or the observations.
+    fn value_inputs(&self) -> &[f32] {
+        if self.team.is_empty() {
+            &self.obs
+        } else {
+            &self.team
+        }
+    }
+
     /// Once o_0..o_T and the rewards of `b` slots are in: V(o_t) for t = 0..=T (in chunks, to
     /// bound the workspace), then the advantages and value targets by [`gae`].
     fn evaluate(&mut self, value: &Net, b: usize, ppo: &PpoConfig, ws: &mut Workspace) {
         let steps = self.rewards.len() / b;
-        self.values.resize((steps + 1) * b, 0.0);
+        let mut values = std::mem::take(&mut self.values);
+        values.resize((steps + 1) * b, 0.0);
         for (o, v) in self
-            .obs
+            .value_inputs()
             .chunks(1024 * IN_LEN)
-            .zip(self.values.chunks_mut(1024))
+            .zip(values.chunks_mut(1024))
         {
             value.forward(o, v.len(), ws);
             v.copy_from_slice(ws.output());
         }
+        self.values = values;
         gae(
             &self.rewards,
             &self.values,
@@ -460,7 +514,7 @@ impl Trainer {
         let b = self.sim.agents();
         let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
-        buf.start(steps, b);
+        buf.start(steps, b, self.ppo.critic);
         let weight = self.ppo.teacher_weight_at(self.episodes_done);
         let mut teachers = if weight > 0.0 {
             let factory = self
@@ -477,12 +531,12 @@ impl Trainer {
         let mut probs = vec![0.0; b * ACTIONS];
         let mut actions = vec![Action::STAY; b];
         for t in 0..steps {
-            let obs = &mut buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
-            self.sim.observe(obs);
+            buf.observe(&self.sim, t, b);
             if !teachers.is_empty() {
                 self.sim.act_with(&mut teachers, &mut labels);
                 buf.labels.extend(labels.iter().map(|a| a.index() as u8));
             }
+            let obs = &buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
             self.policy.forward(obs, b, &mut ws);
             softmax(ws.output(), ACTIONS, &mut probs);
             for (i, p) in probs.chunks_exact(ACTIONS).enumerate() {
@@ -494,8 +548,7 @@ impl Trainer {
             self.sim
                 .step(&actions, &mut buf.rewards[t * b..(t + 1) * b]);
         }
-        self.sim
-            .observe(&mut buf.obs[steps * b * IN_LEN..(steps + 1) * b * IN_LEN]);
+        buf.observe(&self.sim, steps, b);
         buf.evaluate(&self.value, b, &self.ppo, &mut ws);
         if self.ppo.normalize_advantages {
             let n = buf.advantages.len() as f32;
@@ -675,10 +728,11 @@ pub(crate) fn add_cross_entropy(p: &[f32], action: usize, scale: f32, d_logits: 
 }
 
 impl Learner {
-    fn gather(&mut self, buf: &Rollout, idx: &[usize]) {
+    /// Copies the samples `idx` of `inputs` (a rollout's observations or value inputs).
+    fn gather(&mut self, inputs: &[f32], idx: &[usize]) {
         self.obs.resize(idx.len() * IN_LEN, 0.0);
         for (dst, &k) in self.obs.chunks_exact_mut(IN_LEN).zip(idx) {
-            dst.copy_from_slice(&buf.obs[k * IN_LEN..(k + 1) * IN_LEN]);
+            dst.copy_from_slice(&inputs[k * IN_LEN..(k + 1) * IN_LEN]);
         }
     }
 
@@ -692,7 +746,7 @@ impl Learner {
         ppo: &PpoConfig,
         idx: &[usize],
     ) -> PolicyStep {
-        self.gather(buf, idx);
+        self.gather(&buf.obs, idx);
         let n = idx.len();
         net.forward(&self.obs, n, &mut self.ws);
         self.probs.resize(n * ACTIONS, 0.0);
@@ -756,7 +810,7 @@ impl Learner {
         buf: &Rollout,
         idx: &[usize],
     ) -> f64 {
-        self.gather(buf, idx);
+        self.gather(buf.value_inputs(), idx);
         let n = idx.len();
         net.forward(&self.obs, n, &mut self.ws);
         self.d_out.resize(n, 0.0);
