@@ -1,13 +1,14 @@
 //! `argus select`: chooses a training run's checkpoint on validation seeds. Every checkpoint
 //! in the run folder (every `*.safetensors`: `checkpoint-N`, `checkpoint`, `best`,
-//! `imitation`, and any copy kept beside them) runs
-//! greedily at the 20 points of Figs. 7-10 on seeds 600000.. (the validation seeds of `argus
-//! train`, more of them), beside PAMTS and A-CMOMMT on the same seeds. The choice is the
+//! `imitation`, and any copy kept beside them) runs greedily at the 20 points of Figs. 7-10 on
+//! seeds 600000.. (the validation seeds of `argus train`, more of them; `--first-seed` names
+//! another block), beside PAMTS and A-CMOMMT on the same seeds. The choice is the
 //! checkpoint that meets all three targets (eta at least the better baseline's, sigma below
 //! both, beta above both) at the most points, ties going to the best mean eta margin over the
 //! better baseline.
 
-use crate::validation::{Validation, ValidationRow};
+use crate::train::TRAIN_SEED_OFFSET;
+use crate::validation::{Validation, ValidationRow, VALIDATION_SEED};
 use anyhow::{bail, Context, Result};
 use argus_trainer::Trainer;
 use clap::Args;
@@ -23,7 +24,14 @@ pub struct SelectArgs {
     /// Validation episodes per sweep point.
     #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..))]
     pub episodes: u32,
+    /// First validation seed. A second stage on seeds of its own (e.g. 700000) scores the
+    /// finalists of a first without the luck that chose them on the first's seeds.
+    #[arg(long, default_value_t = VALIDATION_SEED)]
+    pub first_seed: u64,
 }
+
+/// Lowest `--first-seed`: the evaluation tables play seeds 0.. and stay below.
+pub const LOWEST_VALIDATION_SEED: u64 = 100_000;
 
 /// One checkpoint's validation.
 #[derive(Serialize, Debug, Clone)]
@@ -51,6 +59,16 @@ fn choose(scored: &[Scored]) -> Option<&Scored> {
 /// Runs `argus select`: prints every checkpoint's score, writes `RUN/select.csv` and
 /// `RUN/select_points.csv`.
 pub fn run(args: &SelectArgs) -> Result<()> {
+    let last = args.first_seed.saturating_add(u64::from(args.episodes));
+    if args.first_seed < LOWEST_VALIDATION_SEED || last > TRAIN_SEED_OFFSET {
+        bail!(
+            "--first-seed {}: the validation seeds {}..{last} must lie in \
+             {LOWEST_VALIDATION_SEED}..{TRAIN_SEED_OFFSET}, clear of the evaluation tables' \
+             seeds below and the training seeds above",
+            args.first_seed,
+            args.first_seed
+        );
+    }
     let mut paths: Vec<PathBuf> = std::fs::read_dir(&args.run)
         .with_context(|| format!("cannot read the run folder {}", args.run.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -68,7 +86,7 @@ pub fn run(args: &SelectArgs) -> Result<()> {
         let v = match &validation {
             Some(v) => v,
             None => {
-                let v = Validation::new(&trainer.mission, args.episodes as usize)?;
+                let v = Validation::new(&trainer.mission, args.episodes as usize, args.first_seed)?;
                 points.extend(v.baseline_rows.iter().cloned());
                 validation.insert(v)
             }

@@ -529,7 +529,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let validation_path = args.out.join("validation.csv");
     let best_json = args.out.join("best.json");
     let (validation, mut validation_rows, mut best) = if args.validate_every > 0 {
-        let v = Validation::new(&trainer.mission, args.validation_episodes as usize)?;
+        let v = Validation::new(
+            &trainer.mission,
+            args.validation_episodes as usize,
+            crate::validation::VALIDATION_SEED,
+        )?;
         let rows: Vec<ValidationRow> = read_rows(&validation_path)?
             .into_iter()
             .filter(|r: &ValidationRow| {

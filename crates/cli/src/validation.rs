@@ -62,14 +62,15 @@ fn row(episodes: u64, f: &Figure, value: u32, policy: &str, s: &MetricsSummary) 
 }
 
 impl Validation {
-    /// Measures the baselines at every point of the families on `base`, `episodes` seeds each.
-    pub fn new(base: &MissionConfig, episodes: usize) -> Result<Self> {
+    /// Measures the baselines at every point of the families on `base`, `episodes` seeds each
+    /// from `first_seed` on ([`VALIDATION_SEED`] for `argus train`).
+    pub fn new(base: &MissionConfig, episodes: usize, first_seed: u64) -> Result<Self> {
         let mut points = Vec::new();
         for key in FAMILIES {
             let f = figure(key).expect("the paper's sweeps exist");
             for &v in f.values {
                 let mut c = f.configure(base, v);
-                c.seed = VALIDATION_SEED;
+                c.seed = first_seed;
                 points.push((f, v, c));
             }
         }

@@ -506,6 +506,37 @@ fn train_across_ranges_validates_every_sweep_point_and_keeps_the_best() {
     ] {
         assert!(scored.contains(name), "{scored}");
     }
+    // Another block of validation seeds plays other episodes; seeds off the block are refused.
+    let points = std::fs::read_to_string(run.join("select_points.csv")).unwrap();
+    let o = argus(&[
+        "select",
+        "--run",
+        dir,
+        "--episodes",
+        "1",
+        "--first-seed",
+        "700000",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let other = std::fs::read_to_string(run.join("select_points.csv")).unwrap();
+    assert_ne!(points, other, "the same episodes on other seeds");
+    for seed in ["5", "999999"] {
+        let o = argus(&[
+            "select",
+            "--run",
+            dir,
+            "--episodes",
+            "2",
+            "--first-seed",
+            seed,
+        ]);
+        assert!(!o.status.success(), "--first-seed {seed} accepted");
+        assert!(
+            stderr(&o).contains(&format!("--first-seed {seed}")),
+            "{}",
+            stderr(&o)
+        );
+    }
     std::fs::remove_dir_all(&run).unwrap();
 }
 
