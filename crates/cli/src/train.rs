@@ -149,7 +149,7 @@ pub struct TrainArgs {
     /// What the value net sees: `own`, the UAV's observation (the paper), or `team`, a
     /// centralised critic's view of the whole grid's truth at the same shape (training only;
     /// the policy still sees its own observation). Comes from the checkpoint when resuming.
-    #[arg(long, value_name = "own|team", value_parser = parse_critic)]
+    #[arg(long, value_name = "own|team")]
     pub critic: Option<Critic>,
     /// Mission of the training episodes; its seed is offset by 1,000,000.
     #[command(flatten)]
@@ -191,14 +191,6 @@ pub struct LogRow {
     pub gradients_per_s: f64,
     /// Wall time since the start (or resume) of this process.
     pub wall_s: f64,
-}
-
-fn parse_critic(text: &str) -> Result<Critic, String> {
-    match text {
-        "own" => Ok(Critic::Own),
-        "team" => Ok(Critic::Team),
-        _ => Err(format!("`{text}`: the critic is `own` or `team`")),
-    }
 }
 
 fn parse_vary(text: &str) -> Result<Vec<Varied>, String> {

@@ -98,6 +98,18 @@ impl Critic {
     }
 }
 
+impl std::str::FromStr for Critic {
+    type Err = String;
+
+    /// The critic of [`Critic::name`] `text`.
+    fn from_str(text: &str) -> Result<Self, String> {
+        [Critic::Own, Critic::Team]
+            .into_iter()
+            .find(|c| c.name() == text)
+            .ok_or_else(|| format!("`{text}`: the critic is `own` or `team`"))
+    }
+}
+
 fn paper_gae_lambda() -> f64 {
     1.0
 }
