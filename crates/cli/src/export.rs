@@ -80,6 +80,8 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     let mission_seed = trainer.mission.seed.to_string();
     let vary = serde_json::to_string(&trainer.vary)?;
     let view_reach = trainer.mission.view_reach().to_string();
+    // The net's widths (also in its initializers' shapes), for readers of the metadata.
+    let widths = serde_json::to_string(&trainer.ppo.widths)?;
     // The imitation warm start, if the run had one (run.json; `null` otherwise).
     let imitation = run_info["imitation"].clone();
     let imitation_text = imitation.to_string();
@@ -97,6 +99,7 @@ pub fn run(args: &ExportArgs) -> Result<()> {
             ("argus.train_seed", &train_seed),
             ("argus.mission_seed", &mission_seed),
             ("argus.vary", &vary),
+            ("argus.widths", &widths),
             ("argus.imitation", &imitation_text),
             ("argus.init", &init_text),
             ("argus.commit", &commit),

@@ -4,6 +4,7 @@ use crate::validation::{Validation, ValidationRow};
 use anyhow::{bail, Context, Result};
 use argus_args::ScenarioArgs;
 use argus_core::{evaluate, ActionSelection, MetricsSummary};
+use argus_nn::Widths;
 use argus_plots::{self as plot, Point, Series};
 use argus_policies::PolicySpec;
 use argus_trainer::{
@@ -151,6 +152,14 @@ pub struct TrainArgs {
     /// the policy still sees its own observation). Comes from the checkpoint when resuming.
     #[arg(long, value_name = "own|team")]
     pub critic: Option<Critic>,
+    /// Conv output channels of both nets (1..=64; the paper: 4). Defaults to the --init
+    /// file's, else the paper's; comes from the checkpoint when resuming.
+    #[arg(long)]
+    pub conv_channels: Option<usize>,
+    /// Units of each hidden layer of both nets (1..=2048; the paper: 200). Defaults to the
+    /// --init file's, else the paper's; comes from the checkpoint when resuming.
+    #[arg(long)]
+    pub hidden: Option<usize>,
     /// Mission of the training episodes; its seed is offset by 1,000,000.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
@@ -210,7 +219,10 @@ struct Best {
     margin: f64,
 }
 
-fn ppo_config(a: &TrainArgs) -> PpoConfig {
+/// The PPO settings of `a`; widths not given there are `init`'s (the widths of the file a
+/// run starts from), else the paper's.
+fn ppo_config(a: &TrainArgs, init: Option<Widths>) -> PpoConfig {
+    let init = init.unwrap_or(Widths::PAPER);
     PpoConfig {
         episodes: a.episodes,
         envs: a.envs,
@@ -234,6 +246,10 @@ fn ppo_config(a: &TrainArgs) -> PpoConfig {
         },
         teacher_episodes: a.kickstart_episodes,
         critic: a.critic.unwrap_or_default(),
+        widths: Widths {
+            conv_channels: a.conv_channels.unwrap_or(init.conv_channels),
+            hidden: a.hidden.unwrap_or(init.hidden),
+        },
     }
 }
 
@@ -451,13 +467,24 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if args.resume && args.critic.is_some() {
         bail!("--critic comes from the checkpoint when resuming; leave it out");
     }
+    if args.resume && (args.conv_channels.is_some() || args.hidden.is_some()) {
+        bail!(
+            "--conv-channels and --hidden come from the checkpoint when resuming; leave them out"
+        );
+    }
     let fresh = if args.resume {
         None
     } else {
         let mut mission = args.scenario.load()?;
         mission.seed = mission.seed.wrapping_add(TRAIN_SEED_OFFSET);
         let vary = args.vary.iter().flatten().cloned().collect();
-        let mut trainer = Trainer::with_ranges(mission, vary, ppo_config(args))?;
+        let init_widths = match (&args.init, &init_policy) {
+            (Some(_), Some((net, _))) => Some(net.widths),
+            (Some(init), None) => Some(argus_trainer::checkpoint::checkpoint_widths(init)?),
+            (None, _) => None,
+        };
+        let ppo = ppo_config(args, init_widths);
+        let mut trainer = Trainer::with_ranges(mission, vary, ppo)?;
         match (&args.init, init_policy) {
             (Some(init), Some((net, reach))) => trainer.start_policy_from(net, reach, init)?,
             (Some(init), None) => trainer.start_from(init)?,

@@ -230,7 +230,11 @@ fn random_onnx_policy(name: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("onnx_policy");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join(name);
-    let net = argus_nn::Net::init(9, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0));
+    let net = argus_nn::Net::init(
+        argus_nn::Widths::PAPER,
+        9,
+        &mut rand_chacha::ChaCha8Rng::seed_from_u64(0),
+    );
     argus_onnx::write_policy(&net, &path, &[]).unwrap();
     path
 }
@@ -751,6 +755,54 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
     let info: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
     assert_eq!(info["ppo"]["critic"], "team", "{info}");
+    // Nets of other widths train, export and warm-start a run of their widths.
+    let o = train("--episodes 1 --force --conv-channels 6 --hidden 48");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["ppo"]["widths"]["conv_channels"], 6, "{info}");
+    assert_eq!(info["ppo"]["widths"]["hidden"], 48, "{info}");
+    let o = argus(&["export", "--run", dir, "--eval-episodes", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let narrow = run.with_file_name("train_kickstart_narrow.onnx");
+    std::fs::copy(run.join("policy.onnx"), &narrow).unwrap();
+    let read = argus_onnx::read_policy(&narrow).unwrap();
+    assert_eq!((read.widths.conv_channels, read.widths.hidden), (6, 48));
+    // The metadata names them too (protobuf stores the strings as they are).
+    let bytes = std::fs::read(&narrow).unwrap();
+    for text in ["argus.widths", r#"{"conv_channels":6,"hidden":48}"#] {
+        assert!(
+            bytes.windows(text.len()).any(|w| w == text.as_bytes()),
+            "no {text} in the model"
+        );
+    }
+    // Without width flags the warm start's widths are taken; with others it is refused.
+    let from_narrow = format!("--episodes 1 --force --init {}", narrow.display());
+    let o = train(&from_narrow);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let info: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("run.json")).unwrap()).unwrap();
+    assert_eq!(info["ppo"]["widths"]["hidden"], 48, "{info}");
+    let to_paper = format!("{from_narrow} --hidden 200 --conv-channels 4");
+    for (extra, needle) in [
+        (to_paper.as_str(), "pass --conv-channels 6 --hidden 48"),
+        (
+            "--episodes 3 --resume --hidden 64",
+            "come from the checkpoint when resuming",
+        ),
+        (
+            "--episodes 1 --force --hidden 0",
+            "`hidden` = 0: must be in 1..=2048",
+        ),
+        (
+            "--episodes 1 --force --conv-channels 65",
+            "`conv_channels` = 65: must be in 1..=64",
+        ),
+    ] {
+        let o = train(extra);
+        assert!(!o.status.success(), "{extra} accepted");
+        assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
+    }
     std::fs::remove_dir_all(&run).unwrap();
 }
 

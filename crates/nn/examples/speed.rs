@@ -3,12 +3,12 @@ use rand::SeedableRng;
 fn main() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     for batch in [64usize, 1024] {
-        let net = Net::init(ACTIONS, &mut rng);
+        let net = Net::init(Widths::PAPER, ACTIONS, &mut rng);
         let obs: Vec<f32> = (0..batch * IN_LEN).map(|i| (i % 7) as f32 / 7.0).collect();
         let d: Vec<f32> = vec![0.01; batch * ACTIONS];
         let mut ws = Workspace::default();
-        let mut g = Net::zeros(ACTIONS);
-        let mut adam = Adam::new(ACTIONS, 1e-4);
+        let mut g = net.zeros_like();
+        let mut adam = Adam::new(&net, 1e-4);
         let mut net2 = net.clone();
         let iters = if batch == 64 { 1500 } else { 30 };
         let t = std::time::Instant::now();

@@ -2,12 +2,14 @@
 //! layers run on the `gemm` crate's SGEMM kernels; the small convolution and Adam are direct
 //! loops, compiled for each SIMD instruction set and picked at run time (`multiversion`).
 //!
-//! `Conv2d(4->4, 2x2, stride 1) + ReLU -> flatten 1600 -> Linear 200 + ReLU -> Linear 200 +
-//! ReLU -> Linear out`. The policy uses `out = 9` (softmax applied by the caller, or inside the
-//! exported ONNX graph), the value net `out = 1`. Weights use PyTorch's layouts (conv
-//! `[out, in, kh, kw]`, linear `[out, in]`), so the ONNX export is a direct copy.
+//! `Conv2d(4->C, 2x2, stride 1) + ReLU -> flatten C*400 -> Linear H + ReLU -> Linear H +
+//! ReLU -> Linear out`, with the paper's widths C = 4 and H = 200 unless [`Widths`] says
+//! otherwise. The policy uses `out = 9` (softmax applied by the caller, or inside the exported
+//! ONNX graph), the value net `out = 1`. Weights use PyTorch's layouts (conv `[out, in, kh,
+//! kw]`, linear `[out, in]`), so the ONNX export is a direct copy.
 
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 /// Input channels.
 pub const IN_CHANNELS: usize = 4;
@@ -15,90 +17,162 @@ pub const IN_CHANNELS: usize = 4;
 pub const IN_SIDE: usize = 21;
 /// Floats per input sample.
 pub const IN_LEN: usize = IN_CHANNELS * IN_SIDE * IN_SIDE;
-/// Conv output channels.
-pub const CONV_CHANNELS: usize = 4;
 /// Conv kernel side.
 pub const KERNEL: usize = 2;
 /// Conv output side.
 pub const CONV_SIDE: usize = IN_SIDE - KERNEL + 1;
-/// Flattened conv output.
-pub const FLAT: usize = CONV_CHANNELS * CONV_SIDE * CONV_SIDE;
-/// Hidden width.
-pub const HIDDEN: usize = 200;
 /// Actions (policy outputs).
 pub const ACTIONS: usize = 9;
+
+/// The network's widths: conv output channels and hidden units of the two hidden layers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Widths {
+    /// Conv output channels (the paper: 4).
+    pub conv_channels: usize,
+    /// Units of each hidden layer (the paper: 200).
+    pub hidden: usize,
+}
+
+impl Widths {
+    /// The paper's network (Table 1): 4 conv channels, 200 hidden units.
+    pub const PAPER: Widths = Widths {
+        conv_channels: 4,
+        hidden: 200,
+    };
+    /// Accepted conv channels.
+    pub const CONV_CHANNELS: std::ops::RangeInclusive<usize> = 1..=64;
+    /// Accepted hidden units.
+    pub const HIDDEN: std::ops::RangeInclusive<usize> = 1..=2048;
+
+    /// Widths of `conv_channels` and `hidden`, if both are in their ranges; otherwise the
+    /// field (`conv_channels` or `hidden`) and its range.
+    pub fn new(conv_channels: usize, hidden: usize) -> Result<Self, String> {
+        let w = Widths {
+            conv_channels,
+            hidden,
+        };
+        w.validate().map(|()| w)
+    }
+
+    /// The first width outside its range: the field's name, its value and what is allowed.
+    pub fn out_of_range(&self) -> Option<(&'static str, usize, String)> {
+        [
+            ("conv_channels", self.conv_channels, Self::CONV_CHANNELS),
+            ("hidden", self.hidden, Self::HIDDEN),
+        ]
+        .into_iter()
+        .find(|(_, value, range)| !range.contains(value))
+        .map(|(field, value, range)| {
+            let allowed = format!("must be in {}..={}", range.start(), range.end());
+            (field, value, allowed)
+        })
+    }
+
+    /// Checks both widths against their ranges; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        match self.out_of_range() {
+            Some((field, value, allowed)) => Err(format!("{field} = {value}: {allowed}")),
+            None => Ok(()),
+        }
+    }
+
+    /// Floats of the flattened conv output.
+    pub fn flat(&self) -> usize {
+        self.conv_channels * CONV_SIDE * CONV_SIDE
+    }
+}
+
+impl Default for Widths {
+    fn default() -> Self {
+        Self::PAPER
+    }
+}
+
+impl std::fmt::Display for Widths {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} conv channels, {} hidden units",
+            self.conv_channels, self.hidden
+        )
+    }
+}
 
 /// The weights of one network, or a gradient / Adam moment of the same shape.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Net {
+    /// Conv channels and hidden units.
+    pub widths: Widths,
     /// Output width (9 for the policy, 1 for the value net).
     pub out: usize,
-    /// `[CONV_CHANNELS, IN_CHANNELS, KERNEL, KERNEL]`.
+    /// `[conv_channels, IN_CHANNELS, KERNEL, KERNEL]`.
     pub conv_w: Vec<f32>,
-    /// `[CONV_CHANNELS]`.
+    /// `[conv_channels]`.
     pub conv_b: Vec<f32>,
-    /// `[HIDDEN, FLAT]`.
+    /// `[hidden, flat]`.
     pub fc1_w: Vec<f32>,
-    /// `[HIDDEN]`.
+    /// `[hidden]`.
     pub fc1_b: Vec<f32>,
-    /// `[HIDDEN, HIDDEN]`.
+    /// `[hidden, hidden]`.
     pub fc2_w: Vec<f32>,
-    /// `[HIDDEN]`.
+    /// `[hidden]`.
     pub fc2_b: Vec<f32>,
-    /// `[out, HIDDEN]`.
+    /// `[out, hidden]`.
     pub fc3_w: Vec<f32>,
     /// `[out]`.
     pub fc3_b: Vec<f32>,
 }
 
-/// Names and shapes of the tensors of a net with `out` outputs, in [`Net::tensors`] order.
-pub fn tensor_shapes(out: usize) -> [(&'static str, Vec<usize>); 8] {
+/// Names and shapes of the tensors of a net of `widths` with `out` outputs, in
+/// [`Net::tensors`] order.
+pub fn tensor_shapes(widths: Widths, out: usize) -> [(&'static str, Vec<usize>); 8] {
+    let Widths {
+        conv_channels: c,
+        hidden: h,
+    } = widths;
     [
-        (
-            "conv.weight",
-            vec![CONV_CHANNELS, IN_CHANNELS, KERNEL, KERNEL],
-        ),
-        ("conv.bias", vec![CONV_CHANNELS]),
-        ("fc1.weight", vec![HIDDEN, FLAT]),
-        ("fc1.bias", vec![HIDDEN]),
-        ("fc2.weight", vec![HIDDEN, HIDDEN]),
-        ("fc2.bias", vec![HIDDEN]),
-        ("fc3.weight", vec![out, HIDDEN]),
+        ("conv.weight", vec![c, IN_CHANNELS, KERNEL, KERNEL]),
+        ("conv.bias", vec![c]),
+        ("fc1.weight", vec![h, widths.flat()]),
+        ("fc1.bias", vec![h]),
+        ("fc2.weight", vec![h, h]),
+        ("fc2.bias", vec![h]),
+        ("fc3.weight", vec![out, h]),
         ("fc3.bias", vec![out]),
     ]
 }
 
 impl Net {
-    /// All zeros (a gradient accumulator or an Adam moment).
-    pub fn zeros(out: usize) -> Self {
-        let z = |n: usize| vec![0.0; n];
+    /// All zeros (a gradient accumulator or an Adam moment), of `widths` with `out` outputs.
+    pub fn zeros(widths: Widths, out: usize) -> Self {
+        let [conv_w, conv_b, fc1_w, fc1_b, fc2_w, fc2_b, fc3_w, fc3_b] =
+            tensor_shapes(widths, out).map(|(_, shape)| vec![0.0; shape.iter().product()]);
         Self {
+            widths,
             out,
-            conv_w: z(CONV_CHANNELS * IN_CHANNELS * KERNEL * KERNEL),
-            conv_b: z(CONV_CHANNELS),
-            fc1_w: z(HIDDEN * FLAT),
-            fc1_b: z(HIDDEN),
-            fc2_w: z(HIDDEN * HIDDEN),
-            fc2_b: z(HIDDEN),
-            fc3_w: z(out * HIDDEN),
-            fc3_b: z(out),
+            conv_w,
+            conv_b,
+            fc1_w,
+            fc1_b,
+            fc2_w,
+            fc2_b,
+            fc3_w,
+            fc3_b,
         }
+    }
+
+    /// Zeros of this net's shape.
+    pub fn zeros_like(&self) -> Self {
+        Self::zeros(self.widths, self.out)
     }
 
     /// PyTorch's default initialisation: weights and biases uniform in
     /// `+-1/sqrt(fan_in)`.
-    pub fn init(out: usize, rng: &mut impl Rng) -> Self {
-        let mut n = Self::zeros(out);
-        let fans = [
-            IN_CHANNELS * KERNEL * KERNEL,
-            IN_CHANNELS * KERNEL * KERNEL,
-            FLAT,
-            FLAT,
-            HIDDEN,
-            HIDDEN,
-            HIDDEN,
-            HIDDEN,
-        ];
+    pub fn init(widths: Widths, out: usize, rng: &mut impl Rng) -> Self {
+        let mut n = Self::zeros(widths, out);
+        let taps = IN_CHANNELS * KERNEL * KERNEL;
+        let (flat, hidden) = (widths.flat(), widths.hidden);
+        let fans = [taps, taps, flat, flat, hidden, hidden, hidden, hidden];
         for (t, fan) in n.tensors_mut().into_iter().zip(fans) {
             let bound = 1.0 / (fan as f32).sqrt();
             for v in t.iter_mut() {
@@ -137,13 +211,16 @@ impl Net {
     }
 
     /// The element-wise mean of `nets` (weight averaging along a training run); `None` when
-    /// `nets` is empty or their output sizes differ.
+    /// `nets` is empty or their shapes differ.
     pub fn mean(nets: &[&Net]) -> Option<Net> {
         let first = nets.first()?;
-        if nets.iter().any(|n| n.out != first.out) {
+        if nets
+            .iter()
+            .any(|n| n.out != first.out || n.widths != first.widths)
+        {
             return None;
         }
-        let mut sum = Net::zeros(first.out);
+        let mut sum = first.zeros_like();
         for n in nets {
             for (acc, t) in sum.tensors_mut().into_iter().zip(n.tensors()) {
                 for (a, &v) in acc.iter_mut().zip(t) {
@@ -186,32 +263,33 @@ impl Net {
             batch * IN_LEN,
             "obs must hold batch x 4 x 21 x 21"
         );
-        ws.resize(batch, self.out);
+        let (flat, hidden) = (self.widths.flat(), self.widths.hidden);
+        ws.resize(batch, self.widths, self.out);
         conv_relu(&self.conv_w, &self.conv_b, obs, batch, &mut ws.conv);
         linear(
             &ws.conv,
             batch,
-            FLAT,
+            flat,
             &self.fc1_w,
             &self.fc1_b,
-            HIDDEN,
+            hidden,
             &mut ws.h1,
         );
         relu(&mut ws.h1);
         linear(
             &ws.h1,
             batch,
-            HIDDEN,
+            hidden,
             &self.fc2_w,
             &self.fc2_b,
-            HIDDEN,
+            hidden,
             &mut ws.h2,
         );
         relu(&mut ws.h2);
         linear(
             &ws.h2,
             batch,
-            HIDDEN,
+            hidden,
             &self.fc3_w,
             &self.fc3_b,
             self.out,
@@ -230,12 +308,17 @@ impl Net {
             "obs must be the last forward's input"
         );
         assert_eq!(d_out.len(), batch * self.out);
+        assert!(
+            grad.widths == self.widths && grad.out == self.out,
+            "grad must have the net's shape"
+        );
+        let (flat, hidden) = (self.widths.flat(), self.widths.hidden);
         // fc3
         linear_backward(
             d_out,
             &ws.h2,
             batch,
-            HIDDEN,
+            hidden,
             self.out,
             &self.fc3_w,
             &mut grad.fc3_w,
@@ -247,8 +330,8 @@ impl Net {
             &ws.d_h2,
             &ws.h1,
             batch,
-            HIDDEN,
-            HIDDEN,
+            hidden,
+            hidden,
             &self.fc2_w,
             &mut grad.fc2_w,
             &mut grad.fc2_b,
@@ -259,8 +342,8 @@ impl Net {
             &ws.d_h1,
             &ws.conv,
             batch,
-            FLAT,
-            HIDDEN,
+            flat,
+            hidden,
             &self.fc1_w,
             &mut grad.fc1_w,
             &mut grad.fc1_b,
@@ -285,15 +368,16 @@ pub struct Workspace {
 }
 
 impl Workspace {
-    fn resize(&mut self, batch: usize, out: usize) {
+    fn resize(&mut self, batch: usize, widths: Widths, out: usize) {
+        let (flat, hidden) = (widths.flat(), widths.hidden);
         self.batch = batch;
-        self.conv.resize(batch * FLAT, 0.0);
-        self.h1.resize(batch * HIDDEN, 0.0);
-        self.h2.resize(batch * HIDDEN, 0.0);
+        self.conv.resize(batch * flat, 0.0);
+        self.h1.resize(batch * hidden, 0.0);
+        self.h2.resize(batch * hidden, 0.0);
         self.out.resize(batch * out, 0.0);
-        self.d_conv.resize(batch * FLAT, 0.0);
-        self.d_h1.resize(batch * HIDDEN, 0.0);
-        self.d_h2.resize(batch * HIDDEN, 0.0);
+        self.d_conv.resize(batch * flat, 0.0);
+        self.d_h1.resize(batch * hidden, 0.0);
+        self.d_h2.resize(batch * hidden, 0.0);
     }
 
     /// Outputs of the last forward pass, `batch * out`.
@@ -314,6 +398,11 @@ const LANES: usize = 16;
 const CHUNKS: usize = WIDE / LANES;
 /// Kernel taps per output channel.
 const TAPS: usize = IN_CHANNELS * KERNEL * KERNEL;
+/// Output channels computed together (every tap's input is loaded once for a group); the
+/// last group of a width that is not a multiple is padded with zero weights.
+const GROUP: usize = 4;
+/// Output positions per channel.
+const PLANE: usize = CONV_SIDE * CONV_SIDE;
 
 /// Input offset of tap `(ic, kh, kw)` (index `(ic * KERNEL + kh) * KERNEL + kw`) from an
 /// output position in the `WIDE` layout.
@@ -322,53 +411,75 @@ const fn tap_offset(tap: usize) -> usize {
     ic * IN_SIDE * IN_SIDE + kh * IN_SIDE + kw
 }
 
+/// The channels `GROUP * g ..` of group `g` of a width of `channels`: how many are real.
+fn group_len(g: usize, channels: usize) -> usize {
+    GROUP.min(channels - g * GROUP)
+}
+
 /// `y_b = relu(conv(x_b, W) + b)` per sample, in NCHW order, computed directly (16 lanes of
-/// output positions at a time, every tap's input loaded once for all output channels).
+/// output positions at a time, every tap's input loaded once for a group of output channels).
+/// The channel count is `b.len()`.
 #[multiversion::multiversion(targets = "simd")]
 fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
-    assert!(w.len() == CONV_CHANNELS * TAPS && b.len() == CONV_CHANNELS);
-    let mut wide = [[0.0f32; WIDE]; CONV_CHANNELS];
+    let channels = b.len();
+    assert!(w.len() == channels * TAPS && out.len() >= batch * channels * PLANE);
+    let groups = channels.div_ceil(GROUP);
+    // Weights and biases by group, tap-major, zero for the padding channels.
+    let mut wg = vec![[0.0f32; GROUP]; groups * TAPS];
+    let mut bg = vec![[0.0f32; GROUP]; groups];
+    for oc in 0..channels {
+        let (g, j) = (oc / GROUP, oc % GROUP);
+        bg[g][j] = b[oc];
+        for tap in 0..TAPS {
+            wg[g * TAPS + tap][j] = w[oc * TAPS + tap];
+        }
+    }
+    let mut wide = [[0.0f32; WIDE]; GROUP];
     for (x, y) in obs
         .chunks_exact(IN_LEN)
-        .zip(out.chunks_exact_mut(FLAT))
+        .zip(out.chunks_exact_mut(channels * PLANE))
         .take(batch)
     {
-        for q in (0..CHUNKS).map(|c| c * LANES) {
-            let mut acc = [[0.0f32; LANES]; CONV_CHANNELS];
-            for (a, &bias) in acc.iter_mut().zip(b) {
-                *a = [bias; LANES];
-            }
-            for tap in 0..TAPS {
-                let off = tap_offset(tap) + q;
-                let xs: &[f32; LANES] = x[off..off + LANES].try_into().expect("16 lanes");
-                for (oc, a) in acc.iter_mut().enumerate() {
-                    let wv = w[oc * TAPS + tap];
-                    for (a, &xv) in a.iter_mut().zip(xs) {
-                        *a += wv * xv;
+        for g in 0..groups {
+            let (wg, bias) = (&wg[g * TAPS..(g + 1) * TAPS], bg[g]);
+            for q in (0..CHUNKS).map(|c| c * LANES) {
+                let mut acc = [[0.0f32; LANES]; GROUP];
+                for (a, &bias) in acc.iter_mut().zip(&bias) {
+                    *a = [bias; LANES];
+                }
+                for (tap, wv) in wg.iter().enumerate() {
+                    let off = tap_offset(tap) + q;
+                    let xs: &[f32; LANES] = x[off..off + LANES].try_into().expect("16 lanes");
+                    for (a, &wv) in acc.iter_mut().zip(wv) {
+                        for (a, &xv) in a.iter_mut().zip(xs) {
+                            *a += wv * xv;
+                        }
                     }
                 }
-            }
-            for (plane, a) in wide.iter_mut().zip(&acc) {
-                plane[q..q + LANES].copy_from_slice(a);
-            }
-        }
-        // The last real positions (the row's padding column, at WIDE - 1, is never read).
-        for q in CHUNKS * LANES..WIDE - 1 {
-            for (oc, plane) in wide.iter_mut().enumerate() {
-                let mut a = b[oc];
-                for tap in 0..TAPS {
-                    a += w[oc * TAPS + tap] * x[tap_offset(tap) + q];
+                for (plane, a) in wide.iter_mut().zip(&acc) {
+                    plane[q..q + LANES].copy_from_slice(a);
                 }
-                plane[q] = a;
             }
-        }
-        for (plane, y) in wide.iter().zip(y.chunks_exact_mut(CONV_SIDE * CONV_SIDE)) {
-            for (src, dst) in plane
-                .chunks_exact(IN_SIDE)
-                .zip(y.chunks_exact_mut(CONV_SIDE))
-            {
-                for (d, &s) in dst.iter_mut().zip(src) {
-                    *d = s.max(0.0);
+            // The last real positions (the row's padding column, at WIDE - 1, is never read).
+            for q in CHUNKS * LANES..WIDE - 1 {
+                for (j, plane) in wide.iter_mut().enumerate() {
+                    let mut a = bias[j];
+                    for (tap, wv) in wg.iter().enumerate() {
+                        a += wv[j] * x[tap_offset(tap) + q];
+                    }
+                    plane[q] = a;
+                }
+            }
+            let real = group_len(g, channels);
+            let y = &mut y[g * GROUP * PLANE..(g * GROUP + real) * PLANE];
+            for (plane, y) in wide.iter().zip(y.chunks_exact_mut(PLANE)) {
+                for (src, dst) in plane
+                    .chunks_exact(IN_SIDE)
+                    .zip(y.chunks_exact_mut(CONV_SIDE))
+                {
+                    for (d, &s) in dst.iter_mut().zip(src) {
+                        *d = s.max(0.0);
+                    }
                 }
             }
         }
@@ -376,69 +487,83 @@ fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
 }
 
 /// `d_W += sum_b sum_positions dY_b x_b(shifted by the tap)`, `d_b += sum of dY`, computed
-/// directly in 16 lanes per (channel, tap), summed in a fixed order.
+/// directly in 16 lanes per (channel, tap), summed in a fixed order. The channel count is
+/// `d_b.len()`.
 #[multiversion::multiversion(targets = "simd")]
 fn conv_backward(obs: &[f32], d_y: &[f32], batch: usize, d_w: &mut [f32], d_b: &mut [f32]) {
-    assert!(d_w.len() == CONV_CHANNELS * TAPS && d_b.len() == CONV_CHANNELS);
-    let mut wide = [[0.0f32; WIDE]; CONV_CHANNELS];
-    let mut acc = [[[0.0f32; LANES]; TAPS]; CONV_CHANNELS];
-    let mut bias = [[0.0f32; LANES]; CONV_CHANNELS];
-    let mut tail = [[0.0f32; TAPS]; CONV_CHANNELS];
-    let mut tail_bias = [0.0f32; CONV_CHANNELS];
+    let channels = d_b.len();
+    assert!(d_w.len() == channels * TAPS && d_y.len() >= batch * channels * PLANE);
+    let groups = channels.div_ceil(GROUP);
+    let mut wide = [[0.0f32; WIDE]; GROUP];
+    let mut acc = vec![[[[0.0f32; LANES]; TAPS]; GROUP]; groups];
+    let mut bias = vec![[[0.0f32; LANES]; GROUP]; groups];
+    let mut tail = vec![[[0.0f32; TAPS]; GROUP]; groups];
+    let mut tail_bias = vec![[0.0f32; GROUP]; groups];
     for (x, dy) in obs
         .chunks_exact(IN_LEN)
-        .zip(d_y.chunks_exact(FLAT))
+        .zip(d_y.chunks_exact(channels * PLANE))
         .take(batch)
     {
-        // dY in the WIDE layout; the padding columns stay 0.
-        for (plane, dy) in wide.iter_mut().zip(dy.chunks_exact(CONV_SIDE * CONV_SIDE)) {
-            for (dst, src) in plane
-                .chunks_exact_mut(IN_SIDE)
-                .zip(dy.chunks_exact(CONV_SIDE))
-            {
-                dst[..CONV_SIDE].copy_from_slice(src);
-            }
-        }
-        for (oc, plane) in wide.iter().enumerate() {
-            let mut a = bias[oc];
-            for q in (0..CHUNKS).map(|c| c * LANES) {
-                for (a, &g) in a.iter_mut().zip(&plane[q..q + LANES]) {
-                    *a += g;
+        for g in 0..groups {
+            let real = group_len(g, channels);
+            // dY in the WIDE layout; the padding columns (and padding channels) stay 0.
+            let dy = &dy[g * GROUP * PLANE..(g * GROUP + real) * PLANE];
+            for (plane, dy) in wide.iter_mut().zip(dy.chunks_exact(PLANE)) {
+                for (dst, src) in plane
+                    .chunks_exact_mut(IN_SIDE)
+                    .zip(dy.chunks_exact(CONV_SIDE))
+                {
+                    dst[..CONV_SIDE].copy_from_slice(src);
                 }
             }
-            bias[oc] = a;
-        }
-        for tap in 0..TAPS {
-            let off = tap_offset(tap);
-            let mut a = [[0.0f32; LANES]; CONV_CHANNELS];
-            for (a, acc) in a.iter_mut().zip(&acc) {
-                *a = acc[tap];
+            for plane in &mut wide[real..] {
+                plane.fill(0.0);
             }
-            for q in (0..CHUNKS).map(|c| c * LANES) {
-                let xs: &[f32; LANES] = x[off + q..off + q + LANES].try_into().expect("16 lanes");
-                for (a, plane) in a.iter_mut().zip(&wide) {
-                    for ((a, &g), &xv) in a.iter_mut().zip(&plane[q..q + LANES]).zip(xs) {
-                        *a += g * xv;
+            let (acc, bias) = (&mut acc[g], &mut bias[g]);
+            let (tail, tail_bias) = (&mut tail[g], &mut tail_bias[g]);
+            for (plane, bias) in wide.iter().zip(bias.iter_mut()) {
+                let mut a = *bias;
+                for q in (0..CHUNKS).map(|c| c * LANES) {
+                    for (a, &g) in a.iter_mut().zip(&plane[q..q + LANES]) {
+                        *a += g;
                     }
                 }
+                *bias = a;
             }
-            for (a, acc) in a.iter().zip(acc.iter_mut()) {
-                acc[tap] = *a;
+            for tap in 0..TAPS {
+                let off = tap_offset(tap);
+                let mut a = [[0.0f32; LANES]; GROUP];
+                for (a, acc) in a.iter_mut().zip(acc.iter()) {
+                    *a = acc[tap];
+                }
+                for q in (0..CHUNKS).map(|c| c * LANES) {
+                    let xs: &[f32; LANES] =
+                        x[off + q..off + q + LANES].try_into().expect("16 lanes");
+                    for (a, plane) in a.iter_mut().zip(&wide) {
+                        for ((a, &g), &xv) in a.iter_mut().zip(&plane[q..q + LANES]).zip(xs) {
+                            *a += g * xv;
+                        }
+                    }
+                }
+                for (a, acc) in a.iter().zip(acc.iter_mut()) {
+                    acc[tap] = *a;
+                }
             }
-        }
-        for q in CHUNKS * LANES..WIDE - 1 {
-            for (oc, plane) in wide.iter().enumerate() {
-                tail_bias[oc] += plane[q];
-                for tap in 0..TAPS {
-                    tail[oc][tap] += plane[q] * x[tap_offset(tap) + q];
+            for q in CHUNKS * LANES..WIDE - 1 {
+                for (j, plane) in wide.iter().enumerate() {
+                    tail_bias[j] += plane[q];
+                    for tap in 0..TAPS {
+                        tail[j][tap] += plane[q] * x[tap_offset(tap) + q];
+                    }
                 }
             }
         }
     }
-    for oc in 0..CONV_CHANNELS {
-        d_b[oc] += bias[oc].iter().sum::<f32>() + tail_bias[oc];
+    for oc in 0..channels {
+        let (g, j) = (oc / GROUP, oc % GROUP);
+        d_b[oc] += bias[g][j].iter().sum::<f32>() + tail_bias[g][j];
         for tap in 0..TAPS {
-            d_w[oc * TAPS + tap] += acc[oc][tap].iter().sum::<f32>() + tail[oc][tap];
+            d_w[oc * TAPS + tap] += acc[g][j][tap].iter().sum::<f32>() + tail[g][j][tap];
         }
     }
 }
@@ -619,16 +744,16 @@ pub struct Adam {
 }
 
 impl Adam {
-    /// An optimiser for a net with `out` outputs.
-    pub fn new(out: usize, lr: f32) -> Self {
+    /// An optimiser for nets of `net`'s shape.
+    pub fn new(net: &Net, lr: f32) -> Self {
         Self {
             lr,
             beta1: 0.9,
             beta2: 0.999,
             eps: 1e-8,
             t: 0,
-            m: Net::zeros(out),
-            v: Net::zeros(out),
+            m: net.zeros_like(),
+            v: net.zeros_like(),
         }
     }
 
@@ -701,11 +826,20 @@ mod tests {
             .sum()
     }
 
+    /// Widths to test at: the paper's, and one whose conv channels fill no whole group.
+    const TEST_WIDTHS: [Widths; 2] = [
+        Widths::PAPER,
+        Widths {
+            conv_channels: 6,
+            hidden: 17,
+        },
+    ];
+
     #[test]
     fn gradients_match_finite_differences() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        for out in [ACTIONS, 1] {
-            let net = Net::init(out, &mut rng);
+        for (widths, out) in TEST_WIDTHS.into_iter().flat_map(|w| [(w, ACTIONS), (w, 1)]) {
+            let net = Net::init(widths, out, &mut rng);
             let batch = 3;
             let obs = sample_obs(batch, &mut rng);
             let coef: Vec<f32> = (0..batch * out)
@@ -713,7 +847,7 @@ mod tests {
                 .collect();
             let mut ws = Workspace::default();
             net.forward(&obs, batch, &mut ws);
-            let mut grad = Net::zeros(out);
+            let mut grad = net.zeros_like();
             net.backward(&obs, &coef, &mut ws, &mut grad);
             // Probe a few parameters of every tensor.
             for ti in 0..8 {
@@ -731,7 +865,8 @@ mod tests {
                     let analytic = f64::from(grad.tensors()[ti][i]);
                     assert!(
                         (numeric - analytic).abs() < 2e-2 * (1.0 + analytic.abs()),
-                        "out {out} tensor {ti} [{i}]: numeric {numeric} analytic {analytic}"
+                        "{widths}, out {out}, tensor {ti} [{i}]: numeric {numeric} analytic \
+                         {analytic}"
                     );
                 }
             }
@@ -739,23 +874,29 @@ mod tests {
     }
 
     /// The convolution and its gradient against their definitions, at every weight and output.
+    /// At widths of whole groups, of a partial last group, and of one channel.
     #[test]
     fn convolution_matches_its_definition() {
-        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for channels in [4, 6, 1, 8] {
+            convolution_matches_its_definition_at(channels);
+        }
+    }
+
+    fn convolution_matches_its_definition_at(channels: usize) {
+        let mut rng = ChaCha8Rng::seed_from_u64(9 + channels as u64);
+        let flat = channels * PLANE;
         let batch = 5;
         let obs: Vec<f32> = (0..batch * IN_LEN)
             .map(|_| rng.random_range(-1.0..1.0))
             .collect();
-        let w: Vec<f32> = (0..CONV_CHANNELS * TAPS)
+        let w: Vec<f32> = (0..channels * TAPS)
             .map(|_| rng.random_range(-1.0..1.0))
             .collect();
-        let b: Vec<f32> = (0..CONV_CHANNELS)
-            .map(|_| rng.random_range(-0.5..0.5))
-            .collect();
-        let d_y: Vec<f32> = (0..batch * FLAT)
+        let b: Vec<f32> = (0..channels).map(|_| rng.random_range(-0.5..0.5)).collect();
+        let d_y: Vec<f32> = (0..batch * flat)
             .map(|_| rng.random_range(-1.0..1.0))
             .collect();
-        let mut y = vec![0.0; batch * FLAT];
+        let mut y = vec![0.0; batch * flat];
         conv_relu(&w, &b, &obs, batch, &mut y);
         let (mut d_w, mut d_b) = (vec![0.5; w.len()], vec![0.5; b.len()]);
         conv_backward(&obs, &d_y, batch, &mut d_w, &mut d_b);
@@ -764,7 +905,7 @@ mod tests {
             let x = |ic: usize, h: usize, c: usize| {
                 f64::from(obs[s * IN_LEN + (ic * IN_SIDE + h) * IN_SIDE + c])
             };
-            for oc in 0..CONV_CHANNELS {
+            for oc in 0..channels {
                 for h in 0..CONV_SIDE {
                     for c in 0..CONV_SIDE {
                         let mut v = f64::from(b[oc]);
@@ -774,18 +915,18 @@ mod tests {
                                     let tap = (ic * KERNEL + kh) * KERNEL + kw;
                                     v += f64::from(w[oc * TAPS + tap]) * x(ic, h + kh, c + kw);
                                     let g = f64::from(
-                                        d_y[s * FLAT + (oc * CONV_SIDE + h) * CONV_SIDE + c],
+                                        d_y[s * flat + (oc * CONV_SIDE + h) * CONV_SIDE + c],
                                     );
                                     ref_w[oc * TAPS + tap] += g * x(ic, h + kh, c + kw);
                                 }
                             }
                         }
                         ref_b[oc] +=
-                            f64::from(d_y[s * FLAT + (oc * CONV_SIDE + h) * CONV_SIDE + c]);
-                        let got = f64::from(y[s * FLAT + (oc * CONV_SIDE + h) * CONV_SIDE + c]);
+                            f64::from(d_y[s * flat + (oc * CONV_SIDE + h) * CONV_SIDE + c]);
+                        let got = f64::from(y[s * flat + (oc * CONV_SIDE + h) * CONV_SIDE + c]);
                         assert!(
                             (got - v.max(0.0)).abs() < 1e-5,
-                            "y[{s},{oc},{h},{c}]: {got} vs {v}"
+                            "{channels} channels: y[{s},{oc},{h},{c}]: {got} vs {v}"
                         );
                     }
                 }
@@ -859,10 +1000,11 @@ mod tests {
     #[test]
     fn the_mean_of_nets_averages_every_weight() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let w = Widths::PAPER;
         let (a, b, c) = (
-            Net::init(ACTIONS, &mut rng),
-            Net::init(ACTIONS, &mut rng),
-            Net::init(ACTIONS, &mut rng),
+            Net::init(w, ACTIONS, &mut rng),
+            Net::init(w, ACTIONS, &mut rng),
+            Net::init(w, ACTIONS, &mut rng),
         );
         let m = Net::mean(&[&a, &b, &c]).unwrap();
         for (((tm, ta), tb), tc) in m
@@ -879,8 +1021,13 @@ mod tests {
         assert_eq!(Net::mean(&[&a]).unwrap(), a);
         assert!(Net::mean(&[]).is_none());
         assert!(
-            Net::mean(&[&a, &Net::zeros(1)]).is_none(),
+            Net::mean(&[&a, &Net::zeros(w, 1)]).is_none(),
             "output sizes differ"
+        );
+        let wider = Widths { hidden: 201, ..w };
+        assert!(
+            Net::mean(&[&a, &Net::zeros(wider, ACTIONS)]).is_none(),
+            "widths differ"
         );
     }
 
@@ -896,16 +1043,25 @@ mod tests {
     #[test]
     fn adam_descends_a_quadratic() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let mut net = Net::init(1, &mut rng);
-        let mut adam = Adam::new(1, 1e-2);
+        let mut net = Net::init(Widths::PAPER, 1, &mut rng);
+        let mut adam = Adam::new(&net, 1e-2);
         let norm = |n: &Net| n.fc3_b[0].abs();
         let start = norm(&net) + 1.0;
         net.fc3_b[0] = start;
         for _ in 0..300 {
-            let mut g = Net::zeros(1);
+            let mut g = net.zeros_like();
             g.fc3_b[0] = 2.0 * net.fc3_b[0];
             adam.step(&mut net, &g);
         }
         assert!(net.fc3_b[0].abs() < 0.1 * start, "{}", net.fc3_b[0]);
+    }
+
+    #[test]
+    fn widths_out_of_range_name_their_field() {
+        assert_eq!(Widths::new(4, 200), Ok(Widths::PAPER));
+        let e = Widths::new(0, 200).unwrap_err();
+        assert!(e.contains("conv_channels") && e.contains("1..=64"), "{e}");
+        let e = Widths::new(4, 5000).unwrap_err();
+        assert!(e.contains("hidden") && e.contains("1..=2048"), "{e}");
     }
 }

@@ -94,7 +94,10 @@ fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
 /// Any network of [`argus_nn`]'s shape (any `out`) as an ONNX model, input `obs`, output
 /// `[batch, out]` named by `spec`.
 pub fn net_model(net: &Net, spec: &NetExport) -> Result<ModelProto, Error> {
-    for ((name, shape), t) in argus_nn::tensor_shapes(net.out).iter().zip(net.tensors()) {
+    for ((name, shape), t) in argus_nn::tensor_shapes(net.widths, net.out)
+        .iter()
+        .zip(net.tensors())
+    {
         let want: usize = shape.iter().product();
         if t.len() != want {
             return Err(Error::Export(format!(
@@ -103,7 +106,7 @@ pub fn net_model(net: &Net, spec: &NetExport) -> Result<ModelProto, Error> {
             )));
         }
     }
-    let initializer = argus_nn::tensor_shapes(net.out)
+    let initializer = argus_nn::tensor_shapes(net.widths, net.out)
         .iter()
         .zip(net.tensors())
         .map(|((name, shape), data)| float_tensor(name, shape, data))
@@ -305,7 +308,11 @@ mod tests {
 
     #[test]
     fn round_trips_through_prost() {
-        let net = Net::init(9, &mut rand_chacha::ChaCha8Rng::seed_from_u64(1));
+        let net = Net::init(
+            argus_nn::Widths::PAPER,
+            9,
+            &mut rand_chacha::ChaCha8Rng::seed_from_u64(1),
+        );
         let bytes = export_policy(&net, &[("k", "v")]).unwrap();
         let back = ModelProto::decode(bytes.as_slice()).unwrap();
         assert_eq!(back, policy_model(&net, &[("k", "v")]).unwrap());
@@ -320,7 +327,7 @@ mod tests {
 
     #[test]
     fn policy_export_needs_nine_outputs() {
-        let net = Net::zeros(1);
+        let net = Net::zeros(argus_nn::Widths::PAPER, 1);
         let e = export_policy(&net, &[]).unwrap_err().to_string();
         assert!(e.contains("9 outputs") && e.contains("has 1"), "{e}");
     }

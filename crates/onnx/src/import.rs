@@ -8,7 +8,7 @@
 use crate::export::{net_model, NetExport};
 use crate::proto::{data_type, ModelProto, TensorProto};
 use crate::Error;
-use argus_nn::{tensor_shapes, Net, ACTIONS};
+use argus_nn::{tensor_shapes, Net, Widths, ACTIONS};
 use prost::Message;
 use std::path::Path;
 
@@ -43,8 +43,10 @@ pub fn read_policy_and_reach(path: &Path) -> Result<(Net, u32), Error> {
 /// [`crate::policy_model`] writes; otherwise what differs.
 pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
     let graph = model.graph.as_ref().ok_or("the model has no graph")?;
-    let mut net = Net::zeros(ACTIONS);
-    for ((name, shape), dst) in tensor_shapes(ACTIONS).iter().zip(net.tensors_mut()) {
+    let widths = widths_of(graph)?;
+    let mut net = Net::zeros(widths, ACTIONS);
+    let shapes = tensor_shapes(widths, ACTIONS);
+    for ((name, shape), dst) in shapes.iter().zip(net.tensors_mut()) {
         let found: Vec<&TensorProto> = graph
             .initializer
             .iter()
@@ -90,10 +92,10 @@ pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
         }
         dst.copy_from_slice(&values);
     }
-    if graph.initializer.len() != tensor_shapes(ACTIONS).len() {
+    if graph.initializer.len() != shapes.len() {
         return Err(format!(
             "expected {} initializers, found {}",
-            tensor_shapes(ACTIONS).len(),
+            shapes.len(),
             graph.initializer.len()
         ));
     }
@@ -132,4 +134,29 @@ pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
         );
     }
     Ok(net)
+}
+
+/// The widths of the net `graph` holds, read from its conv and first hidden layer's biases
+/// (every other shape is then checked against them).
+fn widths_of(graph: &crate::proto::GraphProto) -> Result<Widths, String> {
+    let len = |name: &str| -> Result<usize, String> {
+        let found: Vec<&TensorProto> = graph
+            .initializer
+            .iter()
+            .filter(|t| t.name.as_deref() == Some(name))
+            .collect();
+        match found.as_slice() {
+            [t] => match t.dims.as_slice() {
+                [n] if *n > 0 => usize::try_from(*n).map_err(|e| e.to_string()),
+                dims => Err(format!(
+                    "initializer `{name}`: expected one positive dimension, found {dims:?}"
+                )),
+            },
+            _ => Err(format!(
+                "initializer `{name}`: expected one, found {}",
+                found.len()
+            )),
+        }
+    };
+    Widths::new(len("conv.bias")?, len("fc1.bias")?)
 }

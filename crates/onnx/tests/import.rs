@@ -2,7 +2,7 @@
 //! round-trip exactly, and any other graph is refused with what differs. No ONNX Runtime
 //! needed.
 
-use argus_nn::{Net, ACTIONS};
+use argus_nn::{Net, Widths, ACTIONS};
 use argus_onnx::proto::ModelProto;
 use argus_onnx::{policy_from_model, policy_model, read_policy, write_policy, Error};
 use prost::Message;
@@ -17,11 +17,12 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn random_policy(seed: u64) -> Net {
-    Net::init(ACTIONS, &mut ChaCha8Rng::seed_from_u64(seed))
+    Net::init(Widths::PAPER, ACTIONS, &mut ChaCha8Rng::seed_from_u64(seed))
 }
 
 fn same_weights(a: &Net, b: &Net) -> bool {
     a.out == b.out
+        && a.widths == b.widths
         && a.tensors().iter().zip(b.tensors()).all(|(x, y)| {
             x.iter()
                 .map(|v| v.to_bits())
@@ -44,6 +45,17 @@ fn an_exported_policy_reads_back_bit_for_bit() {
         !same_weights(&random_policy(2), &back),
         "the check can fail"
     );
+}
+
+#[test]
+fn a_policy_of_other_widths_reads_back_with_them() {
+    let widths = Widths::new(7, 64).unwrap();
+    let net = Net::init(widths, ACTIONS, &mut ChaCha8Rng::seed_from_u64(5));
+    let path = tmp("policy_wide.onnx");
+    write_policy(&net, &path, &[]).unwrap();
+    let back = read_policy(&path).unwrap();
+    assert_eq!(back.widths, widths);
+    assert!(same_weights(&net, &back));
 }
 
 #[test]
@@ -135,6 +147,33 @@ fn another_graph_or_other_weights_are_refused_naming_what_differs() {
         g.initializer.push(extra);
     });
     assert!(msg.contains("expected one"), "{msg}");
+
+    // Widths out of range, or biases that are not vectors, name the field.
+    let msg = edit(&|m| {
+        let t = &mut m.graph.as_mut().unwrap().initializer[1];
+        t.dims = vec![65];
+    });
+    assert!(
+        msg.contains("conv_channels = 65") && msg.contains("1..=64"),
+        "{msg}"
+    );
+    let msg = edit(&|m| {
+        let t = &mut m.graph.as_mut().unwrap().initializer[3];
+        t.dims = vec![10, 20];
+    });
+    assert!(
+        msg.contains("`fc1.bias`") && msg.contains("one positive dimension"),
+        "{msg}"
+    );
+    // A hidden bias that disagrees with its weights.
+    let msg = edit(&|m| {
+        let t = &mut m.graph.as_mut().unwrap().initializer[3];
+        t.dims = vec![199];
+    });
+    assert!(
+        msg.contains("`fc1.weight`") && msg.contains("expected float [199, 1600]"),
+        "{msg}"
+    );
 
     let msg = edit(&|m| m.graph = None);
     assert!(msg.contains("no graph"), "{msg}");

@@ -3,7 +3,7 @@
 //! Needs `<repo>/.venv` from `scripts/setup.sh` (onnxruntime and onnx from PyPI).
 
 use argus_core::{ActionSelection, MissionConfig, PolicyFactory};
-use argus_nn::{Net, Workspace, ACTIONS, IN_LEN};
+use argus_nn::{Net, Widths, Workspace, ACTIONS, IN_LEN};
 use argus_onnx::export::NetExport;
 use argus_onnx::{
     export_policy, init_runtime, net_model, resolve_library_in, write_model, write_policy, Error,
@@ -29,7 +29,7 @@ fn repo() -> PathBuf {
 }
 
 fn random_policy(seed: u64) -> Net {
-    Net::init(9, &mut ChaCha8Rng::seed_from_u64(seed))
+    Net::init(Widths::PAPER, 9, &mut ChaCha8Rng::seed_from_u64(seed))
 }
 
 /// Observations like o_t: mostly zeros and ones, some fractions.
@@ -51,11 +51,25 @@ fn reference(net: &Net, obs: &[f32], batch: usize) -> Vec<f32> {
     probs
 }
 
+/// At the paper's widths and at others (a conv width that fills no whole group of the Rust
+/// kernel).
 #[test]
 fn runtime_matches_the_rust_forward_pass() {
-    let net = random_policy(1);
-    let path = tmp("policy_random.onnx");
-    write_policy(&net, &path, &[("argus.kind", "policy"), ("seed", "1")]).unwrap();
+    let other = Widths::new(6, 37).unwrap();
+    for (i, net) in [
+        random_policy(1),
+        Net::init(other, ACTIONS, &mut ChaCha8Rng::seed_from_u64(5)),
+    ]
+    .iter()
+    .enumerate()
+    {
+        runtime_matches_the_rust_forward_pass_for(net, &format!("policy_random{i}.onnx"));
+    }
+}
+
+fn runtime_matches_the_rust_forward_pass_for(net: &Net, file: &str) {
+    let path = tmp(file);
+    write_policy(net, &path, &[("argus.kind", "policy"), ("seed", "1")]).unwrap();
     let model = OnnxModel::load(&path).unwrap();
     assert_eq!(model.metadata("seed").unwrap().as_deref(), Some("1"));
     let mut rng = ChaCha8Rng::seed_from_u64(2);
@@ -63,14 +77,18 @@ fn runtime_matches_the_rust_forward_pass() {
         for _ in 0..3 {
             let obs = random_obs(batch, &mut rng);
             let got = model.probs(&obs, batch).unwrap();
-            let want = reference(&net, &obs, batch);
+            let want = reference(net, &obs, batch);
             assert_eq!(got.len(), batch * ACTIONS);
             let max = got
                 .iter()
                 .zip(&want)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0f32, f32::max);
-            assert!(max <= 1e-5, "batch {batch}: max |diff| = {max}");
+            assert!(
+                max <= 1e-5,
+                "{}, batch {batch}: max |diff| = {max}",
+                net.widths
+            );
         }
     }
     let e = model.probs(&[0.0; 10], 1).unwrap_err().to_string();
@@ -103,7 +121,7 @@ fn shared_model_serves_several_threads() {
 
 #[test]
 fn wrong_output_width_is_a_clear_error() {
-    let net = Net::init(1, &mut ChaCha8Rng::seed_from_u64(4));
+    let net = Net::init(Widths::PAPER, 1, &mut ChaCha8Rng::seed_from_u64(4));
     let path = tmp("policy_out1.onnx");
     write_model(&net_model(&net, &NetExport::policy()).unwrap(), &path).unwrap();
     let e = OnnxModel::load(&path).unwrap_err();

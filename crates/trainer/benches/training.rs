@@ -16,7 +16,7 @@
 //! `cargo bench -p argus_trainer --bench training` (PyTorch from `ARGUS_TORCH_PYTHON`, default
 //! `.venv-bench/bin/python`; `pip install torch` there first).
 
-use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
+use argus_nn::{softmax, Adam, Net, Widths, Workspace, ACTIONS, IN_LEN};
 use argus_trainer::surrogate;
 use rand::{Rng, SeedableRng};
 use std::process::Command;
@@ -38,10 +38,12 @@ struct Learner {
 impl Learner {
     fn new(out: usize, seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        // The paper's widths, as the PyTorch reference has them.
+        let net = Net::init(Widths::PAPER, out, &mut rng);
         Self {
-            net: Net::init(out, &mut rng),
-            grad: Net::zeros(out),
-            adam: Adam::new(out, 5e-5),
+            grad: net.zeros_like(),
+            adam: Adam::new(&net, 5e-5),
+            net,
             ws: Workspace::default(),
             out: Vec::new(),
             d: Vec::new(),

@@ -4,7 +4,7 @@
 
 use crate::{PpoConfig, TrainError, Trainer, Varied};
 use argus_core::MissionConfig;
-use argus_nn::{tensor_shapes, Net, ACTIONS};
+use argus_nn::{tensor_shapes, Net, Widths, ACTIONS};
 use rand_chacha::ChaCha8Rng;
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
@@ -40,7 +40,7 @@ fn bytes(v: &[f32]) -> Vec<u8> {
 
 /// The tensors of a net under `prefix.`, as (name, shape, little-endian bytes).
 fn named(prefix: &str, net: &Net) -> Vec<(String, Vec<usize>, Vec<u8>)> {
-    tensor_shapes(net.out)
+    tensor_shapes(net.widths, net.out)
         .into_iter()
         .zip(net.tensors())
         .map(|((name, shape), t)| (format!("{prefix}.{name}"), shape, bytes(t)))
@@ -50,11 +50,14 @@ fn named(prefix: &str, net: &Net) -> Vec<(String, Vec<usize>, Vec<u8>)> {
 fn read_net(
     st: &SafeTensors<'_>,
     prefix: &str,
-    out: usize,
+    (widths, out): (Widths, usize),
     path: &Path,
 ) -> Result<Net, TrainError> {
-    let mut net = Net::zeros(out);
-    for ((name, shape), t) in tensor_shapes(out).into_iter().zip(net.tensors_mut()) {
+    let mut net = Net::zeros(widths, out);
+    for ((name, shape), t) in tensor_shapes(widths, out)
+        .into_iter()
+        .zip(net.tensors_mut())
+    {
         let key = format!("{prefix}.{name}");
         let view = st
             .tensor(&key)
@@ -125,17 +128,18 @@ impl Trainer {
         if let Some(n) = ppo_episodes {
             ppo.episodes = n;
         }
+        let (policy, value) = ((ppo.widths, ACTIONS), (ppo.widths, 1));
         let mut t = Trainer::with_ranges(state.mission.clone(), state.vary, ppo)?;
-        t.policy = read_net(&st, "policy", ACTIONS, path)?;
-        t.value = read_net(&st, "value", 1, path)?;
+        t.policy = read_net(&st, "policy", policy, path)?;
+        t.value = read_net(&st, "value", value, path)?;
         t.policy_opt.restore(
-            read_net(&st, "policy_adam_m", ACTIONS, path)?,
-            read_net(&st, "policy_adam_v", ACTIONS, path)?,
+            read_net(&st, "policy_adam_m", policy, path)?,
+            read_net(&st, "policy_adam_v", policy, path)?,
             state.policy_adam_steps,
         );
         t.value_opt.restore(
-            read_net(&st, "value_adam_m", 1, path)?,
-            read_net(&st, "value_adam_v", 1, path)?,
+            read_net(&st, "value_adam_m", value, path)?,
+            read_net(&st, "value_adam_v", value, path)?,
             state.value_adam_steps,
         );
         t.rng = state.rng;
@@ -164,8 +168,10 @@ impl Trainer {
                 ),
             ));
         }
-        self.policy = read_net(&st, "policy", ACTIONS, path)?;
-        self.value = read_net(&st, "value", 1, path)?;
+        self.same_widths(state.ppo.widths, path)?;
+        let widths = self.ppo.widths;
+        self.policy = read_net(&st, "policy", (widths, ACTIONS), path)?;
+        self.value = read_net(&st, "value", (widths, 1), path)?;
         Ok(())
     }
 
@@ -180,6 +186,7 @@ impl Trainer {
         source: &Path,
     ) -> Result<(), TrainError> {
         self.same_view(view_reach, source)?;
+        self.same_widths(net.widths, source)?;
         if net.out != ACTIONS {
             return Err(err(
                 source,
@@ -191,6 +198,21 @@ impl Trainer {
         }
         self.policy = net;
         Ok(())
+    }
+
+    /// Refuses weights from `source`, of `widths`, unless this run's nets have them.
+    fn same_widths(&self, widths: Widths, source: &Path) -> Result<(), TrainError> {
+        let ours = self.ppo.widths;
+        if widths == ours {
+            return Ok(());
+        }
+        Err(err(
+            source,
+            format!(
+                "its nets have {widths}, this run's {ours}: pass --conv-channels {} --hidden {}",
+                widths.conv_channels, widths.hidden
+            ),
+        ))
     }
 
     /// Refuses weights from `source`, trained on crops reaching `view_reach` cells, unless
@@ -208,6 +230,12 @@ impl Trainer {
             ),
         ))
     }
+}
+
+/// The widths of the nets of the checkpoint at `path`.
+pub fn checkpoint_widths(path: &Path) -> Result<Widths, TrainError> {
+    let data = std::fs::read(path).map_err(|e| err(path, e))?;
+    Ok(read_state(&data, path)?.ppo.widths)
 }
 
 /// The trainer state in the metadata of the checkpoint `data` (read from `path`).

@@ -85,8 +85,9 @@ pub struct ImitationStats {
 pub struct Imitation {
     /// Its settings.
     pub config: ImitationConfig,
-    policy_opt: Adam,
-    value_opt: Adam,
+    /// The policy's and the value net's optimisers, made at the first round for the
+    /// trainer's nets.
+    optimisers: Option<(Adam, Adam)>,
     episodes_done: u64,
 }
 
@@ -95,8 +96,7 @@ impl Imitation {
     pub fn new(config: ImitationConfig) -> Result<Self, String> {
         config.validate()?;
         Ok(Self {
-            policy_opt: Adam::new(ACTIONS, config.lr as f32),
-            value_opt: Adam::new(1, config.lr as f32),
+            optimisers: None,
             config,
             episodes_done: 0,
         })
@@ -151,14 +151,21 @@ impl Imitation {
         let n = trainer.buf.actions.len();
         let mut order: Vec<usize> = (0..n).collect();
         let (mut pol, mut val) = (Learner::default(), Learner::default());
-        let (mut pol_grad, mut val_grad) = (Net::zeros(ACTIONS), Net::zeros(1));
+        let (mut pol_grad, mut val_grad) =
+            (trainer.policy.zeros_like(), trainer.value.zeros_like());
+        let lr = self.config.lr as f32;
+        let (policy_opt, value_opt) = self.optimisers.get_or_insert_with(|| {
+            (
+                Adam::new(&trainer.policy, lr),
+                Adam::new(&trainer.value, lr),
+            )
+        });
         let (mut ce, mut vl, mut batches) = (0.0, 0.0, 0usize);
         for _ in 0..self.config.epochs {
             order.shuffle(&mut trainer.rng);
             for idx in order.chunks(trainer.ppo.minibatch) {
                 let buf = &trainer.buf;
                 let (policy, value) = (&mut trainer.policy, &mut trainer.value);
-                let (policy_opt, value_opt) = (&mut self.policy_opt, &mut self.value_opt);
                 let (c, v) = rayon::join(
                     || pol.imitation_step(policy, policy_opt, &mut pol_grad, buf, idx),
                     || val.value_step(value, value_opt, &mut val_grad, buf, idx),

@@ -18,7 +18,7 @@ pub use scenarios::{Varied, VariedError};
 use argus_core::{
     Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
 };
-use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
+use argus_nn::{softmax, Adam, Net, Widths, Workspace, ACTIONS, IN_LEN};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -73,6 +73,10 @@ pub struct PpoConfig {
     /// What the value net sees (the paper: the UAV's own observation).
     #[serde(default)]
     pub critic: Critic,
+    /// Both nets' widths (the paper's unless set; absent in checkpoints from before they
+    /// could be set).
+    #[serde(default)]
+    pub widths: Widths,
 }
 
 /// The value net's input (docs/model.md §8). The policy always sees the UAV's own
@@ -135,6 +139,7 @@ impl Default for PpoConfig {
             teacher_weight: 0.0,
             teacher_episodes: 0,
             critic: Critic::Own,
+            widths: Widths::PAPER,
         }
     }
 }
@@ -148,17 +153,17 @@ pub struct PpoConfigError {
     /// The value given.
     pub value: String,
     /// What is accepted.
-    pub allowed: &'static str,
+    pub allowed: String,
 }
 
 impl PpoConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), PpoConfigError> {
-        let err = |field, value: String, allowed| {
+        let err = |field, value: String, allowed: &str| {
             Err(PpoConfigError {
                 field,
                 value,
-                allowed,
+                allowed: allowed.to_owned(),
             })
         };
         if self.envs == 0 {
@@ -205,6 +210,13 @@ impl PpoConfig {
                 "none".into(),
                 "must name a baseline when teacher_weight > 0",
             );
+        }
+        if let Some((field, value, allowed)) = self.widths.out_of_range() {
+            return Err(PpoConfigError {
+                field,
+                value: value.to_string(),
+                allowed,
+            });
         }
         if self.teacher_weight > 0.0 && self.teacher_episodes == 0 {
             return err(
@@ -436,12 +448,12 @@ impl Trainer {
             return Err(TrainError::Crop(mission.crop));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(ppo.seed);
-        let policy = Net::init(ACTIONS, &mut rng);
-        let value = Net::init(1, &mut rng);
+        let policy = Net::init(ppo.widths, ACTIONS, &mut rng);
+        let value = Net::init(ppo.widths, 1, &mut rng);
         let sim = VecMission::new(scenarios::draw(&mission, &vary, ppo.seed, 0), ppo.envs)?;
         Ok(Self {
-            policy_opt: Adam::new(ACTIONS, ppo.lr_policy as f32),
-            value_opt: Adam::new(1, ppo.lr_value as f32),
+            policy_opt: Adam::new(&policy, ppo.lr_policy as f32),
+            value_opt: Adam::new(&value, ppo.lr_value as f32),
             mission,
             vary,
             ppo,
@@ -587,8 +599,8 @@ impl Trainer {
         let (mut pol_batches, mut val_batches) = (0usize, 0usize);
         let mut pol = Learner::default();
         let mut val = Learner::default();
-        let mut pol_grad = Net::zeros(ACTIONS);
-        let mut val_grad = Net::zeros(1);
+        let mut pol_grad = self.policy.zeros_like();
+        let mut val_grad = self.value.zeros_like();
         let mut samples = 0usize;
         let epochs = self.ppo.epochs_policy.max(self.ppo.epochs_value);
         for epoch in 0..epochs {
