@@ -403,6 +403,8 @@ const TAPS: usize = IN_CHANNELS * KERNEL * KERNEL;
 const GROUP: usize = 4;
 /// Output positions per channel.
 const PLANE: usize = CONV_SIDE * CONV_SIDE;
+/// Groups of the widest accepted convolution.
+const MAX_GROUPS: usize = Widths::CONV_CHANNELS.end().div_ceil(GROUP);
 
 /// Input offset of tap `(ic, kh, kw)` (index `(ic * KERNEL + kh) * KERNEL + kw`) from an
 /// output position in the `WIDE` layout.
@@ -424,9 +426,15 @@ fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
     let channels = b.len();
     assert!(w.len() == channels * TAPS && out.len() >= batch * channels * PLANE);
     let groups = channels.div_ceil(GROUP);
-    // Weights and biases by group, tap-major, zero for the padding channels.
-    let mut wg = vec![[0.0f32; GROUP]; groups * TAPS];
-    let mut bg = vec![[0.0f32; GROUP]; groups];
+    assert!(
+        groups <= MAX_GROUPS,
+        "at most {} conv channels",
+        Widths::CONV_CHANNELS.end()
+    );
+    // Weights and biases by group, tap-major, zero for the padding channels (on the stack:
+    // this runs at every rollout step).
+    let mut wg = [[0.0f32; GROUP]; MAX_GROUPS * TAPS];
+    let mut bg = [[0.0f32; GROUP]; MAX_GROUPS];
     for oc in 0..channels {
         let (g, j) = (oc / GROUP, oc % GROUP);
         bg[g][j] = b[oc];

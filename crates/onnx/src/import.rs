@@ -47,17 +47,7 @@ pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
     let mut net = Net::zeros(widths, ACTIONS);
     let shapes = tensor_shapes(widths, ACTIONS);
     for ((name, shape), dst) in shapes.iter().zip(net.tensors_mut()) {
-        let found: Vec<&TensorProto> = graph
-            .initializer
-            .iter()
-            .filter(|t| t.name.as_deref() == Some(*name))
-            .collect();
-        let [t] = found.as_slice() else {
-            return Err(format!(
-                "initializer `{name}`: expected one, found {}",
-                found.len()
-            ));
-        };
+        let t = initializer(graph, name)?;
         let dims: Vec<i64> = shape.iter().map(|&d| d as i64).collect();
         if t.data_type != Some(data_type::FLOAT) || t.dims != dims {
             return Err(format!(
@@ -140,23 +130,31 @@ pub fn policy_from_model(model: &ModelProto) -> Result<Net, String> {
 /// (every other shape is then checked against them).
 fn widths_of(graph: &crate::proto::GraphProto) -> Result<Widths, String> {
     let len = |name: &str| -> Result<usize, String> {
-        let found: Vec<&TensorProto> = graph
-            .initializer
-            .iter()
-            .filter(|t| t.name.as_deref() == Some(name))
-            .collect();
-        match found.as_slice() {
-            [t] => match t.dims.as_slice() {
-                [n] if *n > 0 => usize::try_from(*n).map_err(|e| e.to_string()),
-                dims => Err(format!(
-                    "initializer `{name}`: expected one positive dimension, found {dims:?}"
-                )),
-            },
-            _ => Err(format!(
-                "initializer `{name}`: expected one, found {}",
-                found.len()
+        match initializer(graph, name)?.dims.as_slice() {
+            [n] if *n > 0 => usize::try_from(*n).map_err(|e| e.to_string()),
+            dims => Err(format!(
+                "initializer `{name}`: expected one positive dimension, found {dims:?}"
             )),
         }
     };
     Widths::new(len("conv.bias")?, len("fc1.bias")?)
+}
+
+/// The one initializer of `graph` named `name`; an error when there is none or more.
+fn initializer<'a>(
+    graph: &'a crate::proto::GraphProto,
+    name: &str,
+) -> Result<&'a TensorProto, String> {
+    let found: Vec<&TensorProto> = graph
+        .initializer
+        .iter()
+        .filter(|t| t.name.as_deref() == Some(name))
+        .collect();
+    match found.as_slice() {
+        [t] => Ok(t),
+        _ => Err(format!(
+            "initializer `{name}`: expected one, found {}",
+            found.len()
+        )),
+    }
 }
