@@ -1,6 +1,7 @@
 //! `argus average`: the weight average of several checkpoints of one training run (stochastic
-//! weight averaging along the run), written as a checkpoint that `argus select` scores and
-//! `argus export` exports like any other.
+//! weight averaging along the run), or with `--across-seeds` of runs that differ only in their
+//! training seed (a model soup of fine-tunes from one start), written as a checkpoint that
+//! `argus select` scores and `argus export` exports like any other.
 
 use anyhow::{bail, Context, Result};
 use argus_nn::Net;
@@ -23,6 +24,11 @@ pub struct AverageArgs {
     /// Overwrite OUT if it exists.
     #[arg(long)]
     pub force: bool,
+    /// Also average checkpoints of runs that differ only in their training seed
+    /// (`--train-seed`): fine-tunes of one start, averaged into a model soup. The result
+    /// carries the last checkpoint's seed.
+    #[arg(long)]
+    pub across_seeds: bool,
 }
 
 /// Runs `argus average`.
@@ -39,16 +45,27 @@ pub fn run(args: &AverageArgs) -> Result<()> {
         .map(|p| Trainer::resume(p, None).with_context(|| format!("reading {}", p.display())))
         .collect::<Result<Vec<_>>>()?;
     // One run: the same mission, ranges and PPO settings, the schedule's length aside (a
-    // resumed run may have extended it).
-    let settings = |t: &Trainer| PpoConfig {
+    // resumed run may have extended it), and with --across-seeds the seed aside.
+    let settings = |t: &Trainer, ignore_seed: bool| PpoConfig {
         episodes: 0,
+        seed: if ignore_seed { 0 } else { t.ppo.seed },
         ..t.ppo.clone()
+    };
+    let same = |a: &Trainer, b: &Trainer, ignore_seed: bool| {
+        a.mission == b.mission
+            && a.vary == b.vary
+            && settings(a, ignore_seed) == settings(b, ignore_seed)
     };
     let first = &trainers[0];
     for (t, path) in trainers.iter().zip(&args.checkpoints).skip(1) {
-        if t.mission != first.mission || t.vary != first.vary || settings(t) != settings(first) {
+        if !same(t, first, args.across_seeds) {
+            let hint = if same(t, first, true) {
+                "; only the training seed differs: --across-seeds averages them"
+            } else {
+                ""
+            };
             bail!(
-                "{} is from another run than {} (its mission, ranges or PPO settings differ)",
+                "{} is from another run than {} (its mission, ranges or PPO settings differ{hint})",
                 path.display(),
                 args.checkpoints[0].display()
             );

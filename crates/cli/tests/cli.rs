@@ -810,19 +810,28 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
 fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
     let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("average");
     let _ = std::fs::remove_dir_all(&base);
-    let train = |name: &str, uavs: &str| {
+    let train = |name: &str, uavs: &str, seed: &str| {
         let dir = base.join(name);
         let mut args = words(
             "train --episodes 2 --log-every 1 --checkpoint-every 1 --keep-every 1 --set steps=10 \
              --eval-episodes 1 --validate-every 0",
         );
         let set = format!("uavs={uavs}");
-        args.extend(["--set", &set, "--out", dir.to_str().unwrap()]);
+        args.extend([
+            "--set",
+            &set,
+            "--train-seed",
+            seed,
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
         let o = argus(&args);
         assert!(o.status.success(), "{}", stderr(&o));
         dir
     };
-    let (a, b) = (train("a", "2"), train("b", "3"));
+    let (a, b) = (train("a", "2", "0"), train("b", "3", "0"));
+    // `c` differs from `a` in its training seed only: a soup needs --across-seeds.
+    let c = train("c", "2", "9");
     let ck = |dir: &PathBuf, n: u32| {
         dir.join(format!("checkpoint-{n}.safetensors"))
             .to_str()
@@ -871,6 +880,60 @@ fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
         a.join("mean-1-3.safetensors").to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let soup = a.join("soup.safetensors");
+    let soup_of = |extra: &[&str]| {
+        let list = format!("{},{}", ck(&a, 2), ck(&c, 2));
+        let mut args = vec![
+            "average",
+            "--checkpoints",
+            &list,
+            "--out",
+            soup.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        argus(&args)
+    };
+    let o = soup_of(&[]);
+    assert!(
+        !o.status.success(),
+        "two seeds averaged without --across-seeds"
+    );
+    assert!(
+        stderr(&o).contains("only the training seed differs: --across-seeds averages them"),
+        "{}",
+        stderr(&o)
+    );
+    let o = soup_of(&["--across-seeds"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The soup's weights are the mean of the two runs' weights, tensor by tensor.
+    let nets = |p: &str| {
+        let t = argus_trainer::Trainer::resume(std::path::Path::new(p), None).unwrap();
+        (t.policy, t.value)
+    };
+    let (pa, va) = nets(&ck(&a, 2));
+    let (pc, vc) = nets(&ck(&c, 2));
+    let (ps, vs) = nets(soup.to_str().unwrap());
+    for ((x, y), s) in [(&pa, &pc, &ps), (&va, &vc, &vs)]
+        .iter()
+        .flat_map(|(x, y, s)| x.tensors().into_iter().zip(y.tensors()).zip(s.tensors()))
+    {
+        assert_ne!(x, y, "the two seeds trained the same weights");
+        for ((s, x), y) in s.iter().zip(x).zip(y) {
+            assert!((s - (x + y) / 2.0).abs() <= 1e-6 * (1.0 + x.abs() + y.abs()));
+        }
+    }
+    // Other settings still refuse, with or without the flag.
+    let o = argus(&[
+        "average",
+        "--checkpoints",
+        &format!("{},{}", ck(&a, 1), ck(&b, 2)),
+        "--out",
+        soup.to_str().unwrap(),
+        "--force",
+        "--across-seeds",
+    ]);
+    assert!(!o.status.success(), "runs of other missions averaged");
+    assert!(stderr(&o).contains("is from another run"), "{}", stderr(&o));
     for (list, needle) in [
         (format!("{},{}", ck(&a, 1), ck(&a, 2)), "exists: --force"),
         (ck(&a, 1), "needs at least 2"),
