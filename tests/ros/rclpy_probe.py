@@ -4,8 +4,8 @@ nodes' logs on /rosout and world_node's parameters (listed, read, and a write re
 
 Run inside the mission's network namespace. Prints one JSON object and exits 0 when it has
 seen every node (world_node, target_sim_node, uav_node in /uav_0../uav_{N-1}), the topics with
-their types, at least three /world/score messages, /rosout lines of world_node and of a
-uav_node, and world_node's parameters; exits 1 (with what is missing) after the timeout
+their types, at least three /world/score messages, /rosout lines of world_node, of a uav_node
+and of target_sim_node, and world_node's parameters; exits 1 (with what is missing) after the timeout
 otherwise.
 Usage: rclpy_probe.py UAVS [TIMEOUT_S]
 """
@@ -14,7 +14,7 @@ import sys
 import time
 
 import rclpy
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.msg import Log, Parameter, ParameterValue, ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from std_msgs.msg import Float64MultiArray
@@ -45,7 +45,12 @@ qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 node.create_subscription(Float64MultiArray, "/world/score", lambda m: (scores.append(list(m.data)), missions.add(m.layout.dim[0].label)), qos)
 
 loggers = {}
-node.create_subscription(Log, "/rosout", lambda m: loggers.setdefault(m.name, m.msg), QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+want_loggers = ("world_node", "uav_node", "target_sim_node")
+# /rosout's writers are transient-local (the last line of each, kept 10 s): a transient-local
+# reader also gets a node's line written before the probe matched it, such as
+# target_sim_node's one "joined the mission".
+rosout_qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+node.create_subscription(Log, "/rosout", lambda m: loggers.setdefault(m.name, m.msg), rosout_qos)
 
 
 def call(client, request, wait=5.0):
@@ -90,7 +95,7 @@ while time.monotonic() < deadline:
                 answer = call(set_client, SetParameters.Request(parameters=[change]))
                 refused = None if answer is None else {"successful": answer.results[0].successful,
                                                        "reason": answer.results[0].reason}
-    logs_ok = "world_node" in loggers and "uav_node" in loggers
+    logs_ok = all(n in loggers for n in want_loggers)
     if want_nodes <= seen_nodes and topics_ok and len(scores) >= 3 and logs_ok and parameters is not None:
         break
 
@@ -113,4 +118,4 @@ print(json.dumps(result))
 node.destroy_node()
 rclpy.shutdown()
 ok = not missing_nodes and not missing_topics and len(scores) >= 3
-sys.exit(0 if ok and "world_node" in loggers and "uav_node" in loggers and parameters is not None else 1)
+sys.exit(0 if ok and all(n in loggers for n in want_loggers) and parameters is not None else 1)
