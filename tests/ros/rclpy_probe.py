@@ -100,6 +100,7 @@ while time.monotonic() < deadline:
         break
 
 missing_nodes = sorted(f"{ns.rstrip('/')}/{n}" for ns, n in want_nodes - seen_nodes)
+missing_loggers = [n for n in want_loggers if n not in loggers]
 missing_topics = sorted(
     f"{n} ({t})" for n, t in want_topics.items() if t not in seen_topics.get(n, [])
 )
@@ -113,9 +114,10 @@ result = {
     "set_refused": refused,
     "missing_nodes": missing_nodes,
     "missing_topics": missing_topics,
+    "missing_loggers": missing_loggers,
 }
 print(json.dumps(result))
 node.destroy_node()
 rclpy.shutdown()
 ok = not missing_nodes and not missing_topics and len(scores) >= 3
-sys.exit(0 if ok and all(n in loggers for n in want_loggers) and parameters is not None else 1)
+sys.exit(0 if ok and not missing_loggers and parameters is not None else 1)
