@@ -296,11 +296,13 @@ fn a_killed_world_node_leaves_a_readable_report_and_recording() {
         .map_or(0, |t| t.2);
     assert!(metrics > 10, "{topics:?}");
     let python = common::repo().join(".venv/bin/python");
-    let read = Command::new(python)
-        .args(["-c", PYTHON_STREAM_READ])
-        .arg(&mcap)
-        .output()
-        .unwrap();
+    let read = common::output_within(
+        Command::new(python)
+            .args(["-c", PYTHON_STREAM_READ])
+            .arg(&mcap),
+        "the Python MCAP reader",
+        common::PROCESS_TIMEOUT,
+    );
     let n: u64 = String::from_utf8_lossy(&read.stdout)
         .trim()
         .parse()

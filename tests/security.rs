@@ -79,7 +79,7 @@ fn start_mission(
 }
 
 fn report_of(swarm: &mut Swarm, prefix: &str) -> MissionReport {
-    let status = swarm.child(&format!("{prefix}world_node")).wait().unwrap();
+    let status = swarm.wait(&format!("{prefix}world_node"));
     assert!(status.success(), "{prefix}world_node: {status}");
     let path = swarm.dir.join(format!("{prefix}report.json"));
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
@@ -114,14 +114,10 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
     );
     start_mission(&mut swarm, &team, "", 11, false, None);
     let r = report_of(&mut swarm, "");
-    let at = swarm
-        .children
-        .iter()
-        .position(|(n, _)| n == "intruder")
-        .unwrap();
-    let mut intruder = swarm.children.remove(at).1;
+    let mut intruder = swarm.take("intruder");
     assert!(
-        intruder.wait().unwrap().success(),
+        common::wait_or_diagnose("intruder", &mut intruder, common::PROCESS_TIMEOUT, None)
+            .success(),
         "the intruder ran to the end"
     );
     let mut out = String::new();
@@ -156,7 +152,7 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
     assert!(c.duplicate + c.late + c.stale >= 100, "{c:?}");
     assert_eq!(c.impostor, 0, "{c:?}");
     // UAV 0 refused the forged sensing and inboxes sent to it.
-    assert!(swarm.child("uav_0").wait().unwrap().success());
+    assert!(swarm.wait("uav_0").success());
     let log = std::fs::read_to_string(swarm.dir.join("uav_0.log")).unwrap();
     let done = log
         .lines()
@@ -269,7 +265,7 @@ fn nodes_whose_world_is_gone_give_up_amid_another_missions_traffic() {
     }
     swarm.child("b_world_node").kill().unwrap();
     for node in &followers {
-        let status = swarm.child(node).wait().unwrap();
+        let status = swarm.wait(node);
         assert!(!status.success(), "{node}: {status}");
         let log = std::fs::read_to_string(swarm.dir.join(format!("{node}.log"))).unwrap();
         assert!(

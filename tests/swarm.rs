@@ -214,7 +214,7 @@ fn a_killed_uav_node_does_not_stop_the_mission() {
         Duration::from_secs(60),
     );
     swarm.child("uav_2").kill().unwrap();
-    let status = swarm.child("world_node").wait().unwrap();
+    let status = swarm.wait("world_node");
     assert!(status.success(), "world_node: {status}");
     let r = read_report(&swarm.dir);
     assert_eq!(r.steps_run, r.config.steps, "the mission ran to its end");
@@ -338,7 +338,7 @@ fn the_interface_package_built_from_pypi_decodes_the_live_argus_msgs_topics() {
     );
     swarm.spawn("argus_msgs_probe", Path::new("/bin/sh"), &["-c", &probe]);
     let seen = swarm.probe_output("argus_msgs_probe");
-    assert!(swarm.child("world_node").wait().unwrap().success());
+    assert!(swarm.wait("world_node").success());
     let r = read_report(&swarm.dir);
     for m in seen["metrics"].as_array().unwrap() {
         assert_eq!(m["mission_id"], r.mission_id, "{m}");
@@ -408,11 +408,13 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let check = Command::new(repo().join(".venv/bin/python"))
-        .arg(repo().join("tests/ros/mcap_check.py"))
-        .arg(&mcap)
-        .output()
-        .unwrap();
+    let check = common::output_within(
+        Command::new(repo().join(".venv/bin/python"))
+            .arg(repo().join("tests/ros/mcap_check.py"))
+            .arg(&mcap),
+        "tests/ros/mcap_check.py",
+        common::PROCESS_TIMEOUT,
+    );
     assert!(
         check.status.success(),
         "{}",

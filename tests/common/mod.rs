@@ -5,8 +5,13 @@
 use argus_runtime::MissionReport;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
+
+/// The longest a test waits for a process it started (a node, a probe, a launch script) to
+/// end: far beyond any mission of the tests, so that a hang fails the test with a diagnosis
+/// ([`wait_or_diagnose`]) instead of holding CI up to its limit.
+pub const PROCESS_TIMEOUT: Duration = Duration::from_secs(420);
 
 /// UAV processes in the system tests' missions.
 pub const UAVS: usize = 5;
@@ -96,8 +101,8 @@ pub fn mission_sh_from(
     script_opts: &[&str],
     world_opts: &[&str],
 ) -> Output {
-    Command::new(repo().join("launch_scripts/mission.sh"))
-        .current_dir(repo())
+    let mut cmd = Command::new(repo().join("launch_scripts/mission.sh"));
+    cmd.current_dir(repo())
         .args(["--uavs", &uavs.to_string(), "--policy", policy])
         .args(script_opts)
         .arg("--bin-dir")
@@ -105,9 +110,179 @@ pub fn mission_sh_from(
         .arg("--out")
         .arg(dir)
         .args(["--netns", &netns_name(name), "--"])
-        .args(world_opts)
-        .output()
-        .expect("launch_scripts/mission.sh runs")
+        .args(world_opts);
+    output_within(&mut cmd, "launch_scripts/mission.sh", PROCESS_TIMEOUT)
+}
+
+/// `cmd`'s output, as [`Command::output`], waiting at most `timeout` (then as
+/// [`wait_or_diagnose`]).
+pub fn output_within(cmd: &mut Command, name: &str, timeout: Duration) -> Output {
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{name} does not start: {e}"));
+    let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut bytes);
+            }
+            bytes
+        })
+    };
+    let out = drain(child.stdout.take().map(|p| Box::new(p) as _));
+    let err = drain(child.stderr.take().map(|p| Box::new(p) as _));
+    let status = wait_or_diagnose(name, &mut child, timeout, None);
+    Output {
+        status,
+        stdout: out.join().unwrap(),
+        stderr: err.join().unwrap(),
+    }
+}
+
+/// Waits for `child` (`name`) to end, at most `timeout`. Past it, records what every thread
+/// of it and of its descendants is doing (gdb's backtraces where gdb is installed, else the
+/// kernel's wait channels), kills them and panics with that and the tail of every log in
+/// `logs`.
+pub fn wait_or_diagnose(
+    name: &str,
+    child: &mut Child,
+    timeout: Duration,
+    logs: Option<&Path>,
+) -> ExitStatus {
+    let until = Instant::now() + timeout;
+    loop {
+        if let Some(status) = child.try_wait().expect("a child's status") {
+            return status;
+        }
+        if Instant::now() >= until {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pids = process_tree(child.id());
+    let mut report = format!(
+        "{name} (pid {}) did not end within {} s; processes {pids:?}\n",
+        child.id(),
+        timeout.as_secs()
+    );
+    for &pid in &pids {
+        report.push_str(&threads_of(pid));
+    }
+    let _ = Command::new("kill")
+        .arg("-KILL")
+        .args(pids.iter().map(u32::to_string))
+        .status();
+    let _ = child.wait();
+    if let Some(dir) = logs {
+        report.push_str(&log_tails(dir, 40));
+    }
+    panic!("{report}");
+}
+
+/// `pid` and its descendants (from `/proc/*/stat`), parents first.
+fn process_tree(pid: u32) -> Vec<u32> {
+    let parents: Vec<(u32, u32)> = std::fs::read_dir("/proc")
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let p: u32 = e.ok()?.file_name().to_str()?.parse().ok()?;
+            let stat = std::fs::read_to_string(format!("/proc/{p}/stat")).ok()?;
+            // The command name may hold spaces: the fields after its closing parenthesis.
+            let ppid = stat
+                .rsplit_once(')')?
+                .1
+                .split_whitespace()
+                .nth(1)?
+                .parse()
+                .ok()?;
+            Some((p, ppid))
+        })
+        .collect();
+    let mut tree = vec![pid];
+    let mut i = 0;
+    while i < tree.len() {
+        let parent = tree[i];
+        tree.extend(
+            parents
+                .iter()
+                .filter(|&&(_, pp)| pp == parent)
+                .map(|&(p, _)| p),
+        );
+        i += 1;
+    }
+    tree
+}
+
+/// What the threads of `pid` are doing: gdb's backtraces, or each thread's name, state and
+/// kernel wait channel where gdb is missing or fails.
+fn threads_of(pid: u32) -> String {
+    let cmdline = std::fs::read_to_string(format!("/proc/{pid}/cmdline"))
+        .unwrap_or_default()
+        .replace('\0', " ");
+    let mut out = format!("--- pid {pid}: {cmdline}\n");
+    let gdb = Command::new("timeout")
+        .args(["60", "gdb", "-p", &pid.to_string(), "-batch", "-nx"])
+        .args(["-ex", "thread apply all bt 30"])
+        .stdin(Stdio::null())
+        .output();
+    if let Some(g) = gdb.ok().filter(|g| g.status.success()) {
+        let text = String::from_utf8_lossy(&g.stdout);
+        out.extend(
+            text.lines()
+                .filter(|l| l.starts_with('#') || l.starts_with("Thread"))
+                .map(|l| format!("{l}\n")),
+        );
+        return out;
+    }
+    for task in std::fs::read_dir(format!("/proc/{pid}/task"))
+        .into_iter()
+        .flatten()
+        .flatten()
+    {
+        let read = |f: &str| {
+            std::fs::read_to_string(task.path().join(f))
+                .unwrap_or_default()
+                .trim()
+                .to_owned()
+        };
+        let state = read("stat")
+            .rsplit_once(')')
+            .map_or(String::new(), |(_, r)| {
+                r.split_whitespace().next().unwrap_or("").to_owned()
+            });
+        out.push_str(&format!(
+            "thread {:?} {} state {state} wchan {}\n",
+            task.file_name(),
+            read("comm"),
+            read("wchan")
+        ));
+    }
+    out
+}
+
+/// The last `lines` lines of every `.log` file in `dir`.
+pub fn log_tails(dir: &Path, lines: usize) -> String {
+    let mut logs: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "log"))
+        .collect();
+    logs.sort();
+    let mut out = String::new();
+    for log in logs {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let all: Vec<&str> = text.lines().collect();
+        out.push_str(&format!("--- {} (last {lines} lines)\n", log.display()));
+        for l in &all[all.len().saturating_sub(lines)..] {
+            out.push_str(l);
+            out.push('\n');
+        }
+    }
+    out
 }
 
 /// Writes a fresh key folder for mission `name` with `uavs` UAVs (`world_node --write-keys`).
@@ -255,9 +430,8 @@ impl Swarm {
     /// Waits for the process `name` (started last as a probe) and returns what it printed
     /// as JSON, after checking that it succeeded.
     pub fn probe_output(&mut self, name: &str) -> serde_json::Value {
-        let at = self.children.iter().position(|(n, _)| n == name).unwrap();
-        let mut probe = self.children.remove(at).1;
-        let status = probe.wait().unwrap();
+        let mut probe = self.take(name);
+        let status = wait_or_diagnose(name, &mut probe, PROCESS_TIMEOUT, Some(&self.dir));
         let mut out = String::new();
         std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
         assert!(status.success(), "{name}: {status}: {out}");
@@ -266,6 +440,19 @@ impl Swarm {
 
     pub fn child(&mut self, name: &str) -> &mut Child {
         &mut self.children.iter_mut().find(|(n, _)| n == name).unwrap().1
+    }
+
+    /// Removes the process `name` from the swarm (its caller waits for it).
+    pub fn take(&mut self, name: &str) -> Child {
+        let at = self.children.iter().position(|(n, _)| n == name).unwrap();
+        self.children.remove(at).1
+    }
+
+    /// Waits for the process `name` to end, at most [`PROCESS_TIMEOUT`]
+    /// ([`wait_or_diagnose`], with the tails of the swarm's logs).
+    pub fn wait(&mut self, name: &str) -> ExitStatus {
+        let dir = self.dir.clone();
+        wait_or_diagnose(name, self.child(name), PROCESS_TIMEOUT, Some(&dir))
     }
 }
 

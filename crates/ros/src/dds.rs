@@ -234,14 +234,33 @@ pub fn node(
     Ok((node, Spinner(task)))
 }
 
+/// The longest [`close`] waits for the DDS participant to shut down.
+pub const CLOSE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5);
+
 /// Leaves the ROS 2 graph cleanly, so that peers forget this node at once: the node (after
 /// its publishers and subscriptions, which the caller has dropped), then its spinner, then
-/// the participant.
+/// the participant. The participant shuts down on a thread of its own, waited for at most
+/// [`CLOSE_TIMEOUT`]: RustDDS 0.15 joins its discovery thread there, and that thread can be
+/// blocked for good on its full notification queue to the event loop that has already
+/// stopped (seen with two missions' nodes in one domain). Past the timeout the node goes on
+/// (and exits); its peers forget it when its lease runs out.
 pub async fn close(node: Node, spinner: Spinner, context: Context) {
     crate::rosout::detach();
     drop(node);
     let _ = tokio::time::timeout(std::time::Duration::from_secs(1), spinner.0).await;
-    drop(context);
+    let (done, closed) = tokio::sync::oneshot::channel::<()>();
+    let teardown = std::thread::Builder::new()
+        .name("argus-dds-close".to_owned())
+        .spawn(move || {
+            drop(context);
+            let _ = done.send(());
+        });
+    if teardown.is_ok() && tokio::time::timeout(CLOSE_TIMEOUT, closed).await.is_err() {
+        tracing::warn!(
+            "the DDS participant did not shut down within {} s; leaving it to the process's exit",
+            CLOSE_TIMEOUT.as_secs()
+        );
+    }
 }
 
 /// A mission configuration as parameters: every field of the scenario file under its key
