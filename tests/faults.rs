@@ -23,16 +23,12 @@ use argus_runtime::{replay, Missed, MissionReport};
 use common::{mission_sh, read_report, run_dir};
 use std::path::Path;
 use std::process::{Command, Output};
-use std::sync::Mutex;
 
 const UAVS: usize = 5;
 
-/// One fault mission at a time: real-time missions and discovery under loss must not compete
-/// for the two cores with the other fault missions.
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-
 fn run(name: &str, faults: &[&str], world_opts: &[&str]) -> (Output, std::path::PathBuf) {
-    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // Real-time missions and discovery under loss must not compete for the two cores.
+    let _turn = common::one_at_a_time();
     let dir = run_dir(name);
     let out = mission_sh(name, &dir, UAVS, "pamts", faults, world_opts);
     (out, dir)

@@ -7,6 +7,9 @@
 //!   second's last UAV joining late;
 //! - nodes whose world is killed give up at their idle timeout although the other mission's
 //!   traffic goes on arriving.
+//!
+//! They run one at a time: each starts one or two missions' processes (debug builds), and
+//! three of them at once on two cores starved RustDDS's discovery (see the README's faults).
 
 use argus_args::{Exec, PolicyArg};
 use argus_core::{Mission, MissionConfig};
@@ -87,6 +90,7 @@ fn report_of(swarm: &mut Swarm, prefix: &str) -> MissionReport {
 
 #[test]
 fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
+    let _turn = common::one_at_a_time();
     let mut swarm = Swarm::new("intrude");
     let team = swarm.team.clone();
     // The world first, then the intruder (which reads the public mission spec and publishes
@@ -177,6 +181,7 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
 /// `argus_runtime::FIRST_CONTACT`), amid the first mission's traffic.
 #[test]
 fn two_missions_in_one_namespace_each_run_their_own() {
+    let _turn = common::one_at_a_time();
     let mut swarm = Swarm::new("twomissions");
     let a = swarm.team.clone();
     let b = swarm.team("test-second");
@@ -208,6 +213,7 @@ fn two_missions_in_one_namespace_each_run_their_own() {
 /// refuse it, and give up at their idle timeout as if nothing arrived.
 #[test]
 fn nodes_whose_world_is_gone_give_up_amid_another_missions_traffic() {
+    let _turn = common::one_at_a_time();
     let mut swarm = Swarm::new("orphans");
     let a = swarm.team.clone();
     let b = swarm.team("test-orphans");

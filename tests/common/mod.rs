@@ -16,6 +16,13 @@ pub const PROCESS_TIMEOUT: Duration = Duration::from_secs(420);
 /// UAV processes in the system tests' missions.
 pub const UAVS: usize = 5;
 
+/// The turn of a test that must not share the two cores with the other tests of its binary
+/// (real-time missions, discovery under loss, two missions in one domain): held while it runs.
+pub fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    TURN.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 pub fn repo() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
