@@ -12,8 +12,20 @@ use argus_runtime::{
 };
 use std::collections::VecDeque;
 use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::{RwLock, RwLockReadGuard, RwLockWriteGuard};
 use std::thread;
 use std::time::{Duration, Instant};
+
+/// The real-time test runs alone (its phases are 25 ms of wall time); the others share.
+static CORES: RwLock<()> = RwLock::new(());
+
+fn shared_cores() -> RwLockReadGuard<'static, ()> {
+    CORES.read().unwrap_or_else(|e| e.into_inner())
+}
+
+fn all_cores() -> RwLockWriteGuard<'static, ()> {
+    CORES.write().unwrap_or_else(|e| e.into_inner())
+}
 
 enum ToUav {
     Sensing(SensingMsg),
@@ -297,6 +309,7 @@ fn in_process(cfg: &MissionConfig, spec: PolicySpec) -> Episode {
 
 #[test]
 fn threads_and_channels_reproduce_the_in_process_simulator() {
+    let _cores = shared_cores();
     let cfg = config();
     for spec in [
         PolicySpec::RandomIid,
@@ -329,6 +342,7 @@ fn threads_and_channels_reproduce_the_in_process_simulator() {
 
 #[test]
 fn over_a_lossy_radio_the_protocol_reproduces_the_in_process_simulator() {
+    let _cores = shared_cores();
     let cfg = MissionConfig {
         link_loss: 0.5,
         ..config()
@@ -366,6 +380,7 @@ fn over_a_lossy_radio_the_protocol_reproduces_the_in_process_simulator() {
 
 #[test]
 fn tiles_only_travel_within_communication_range() {
+    let _cores = shared_cores();
     let cfg = config();
     let out = run(
         &cfg,
@@ -398,6 +413,7 @@ fn within(limit: Duration, mission: impl FnOnce() -> Outcome + Send + 'static) -
 
 #[test]
 fn a_dead_uav_does_not_stop_the_mission() {
+    let _cores = shared_cores();
     let cfg = config();
     for flood in [false, true] {
         let setup = Setup {
@@ -434,6 +450,7 @@ fn a_dead_uav_does_not_stop_the_mission() {
 /// on the clock, reach it once it has joined, and the mission is the in-process one.
 #[test]
 fn a_uav_that_joins_late_amid_another_missions_traffic_takes_part_from_the_first_step() {
+    let _cores = shared_cores();
     let cfg = config();
     let reference = in_process(&cfg, PolicySpec::Pamts);
     let setup = Setup {
@@ -457,6 +474,7 @@ fn a_uav_that_joins_late_amid_another_missions_traffic_takes_part_from_the_first
 
 #[test]
 fn hostile_messages_are_counted_and_change_nothing() {
+    let _cores = shared_cores();
     let cfg = config();
     let clean = in_process(&cfg, PolicySpec::Pamts);
     let out = run(&cfg, PolicySpec::Pamts, None, true, Duration::from_secs(30));
@@ -476,6 +494,7 @@ fn hostile_messages_are_counted_and_change_nothing() {
 
 #[test]
 fn an_authenticated_mission_with_separate_targets_equals_the_in_process_run() {
+    let _cores = shared_cores();
     let cfg = config();
     let clean = in_process(&cfg, PolicySpec::Pamts);
     let pace = Pace::Lockstep {
@@ -488,6 +507,7 @@ fn an_authenticated_mission_with_separate_targets_equals_the_in_process_run() {
 
 #[test]
 fn a_uav_refuses_forged_sensing_inboxes_and_clocks() {
+    let _cores = shared_cores();
     let cfg = config();
     let keys = mission_keys(&cfg);
     let mut world = WorldRuntime::new(cfg.clone(), MISSION)
@@ -526,6 +546,7 @@ fn a_uav_refuses_forged_sensing_inboxes_and_clocks() {
 
 #[test]
 fn hostile_target_states_are_refused_and_counted() {
+    let _cores = shared_cores();
     let cfg = config();
     let mut world = WorldRuntime::new(cfg.clone(), MISSION)
         .unwrap()
@@ -558,9 +579,10 @@ fn hostile_target_states_are_refused_and_counted() {
 
 #[test]
 fn a_dead_uav_in_real_time_costs_the_others_nothing() {
+    let _cores = all_cores();
     let cfg = config();
     let pace = Pace::RealTime {
-        period: Duration::from_millis(20),
+        period: Duration::from_millis(50),
     };
     let out = run_with(&cfg, PolicySpec::Pamts, Some((2, 20)), false, pace, false);
     let c = &out.counters;
@@ -576,6 +598,7 @@ fn a_dead_uav_in_real_time_costs_the_others_nothing() {
 
 #[test]
 fn the_replay_of_no_misses_is_the_in_process_simulator() {
+    let _cores = shared_cores();
     let cfg = config();
     let reference = in_process(&cfg, PolicySpec::Pamts);
     let r = replay(&cfg, &PolicySpec::Pamts, &[]).unwrap();
@@ -590,6 +613,7 @@ fn the_replay_of_no_misses_is_the_in_process_simulator() {
 /// docs/model.md §3.5), cell by cell.
 #[test]
 fn a_restarted_uav_recovers_what_its_peers_hold() {
+    let _cores = shared_cores();
     use argus_core::geometry::Footprint;
     use argus_core::{Agent, MapDelta, Sensing};
     use std::sync::Arc;
@@ -681,6 +705,7 @@ fn a_restarted_uav_recovers_what_its_peers_hold() {
 
 #[test]
 fn a_second_live_process_for_a_taken_id_is_refused() {
+    let _cores = shared_cores();
     let cfg = config();
     let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
     let mut a = UavRuntime::new(cfg.clone(), MISSION, 1, 1, PolicySpec::Pamts.build(&cfg, 1));
@@ -705,6 +730,7 @@ fn a_second_live_process_for_a_taken_id_is_refused() {
 
 #[test]
 fn below_the_sensing_range_the_distributed_maps_equal_the_in_process_maps_step_by_step() {
+    let _cores = shared_cores();
     // d_c = 2 < d_s = 5: MU takes UAVs from the FOV as well as from range (`mu_from_fov`);
     // the wire carries both lists, so every UAV process must hold the in-process agent's maps.
     let cfg = MissionConfig {
