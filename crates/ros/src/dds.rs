@@ -239,11 +239,11 @@ pub const CLOSE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(5)
 
 /// Leaves the ROS 2 graph cleanly, so that peers forget this node at once: the node (after
 /// its publishers and subscriptions, which the caller has dropped), then its spinner, then
-/// the participant. The participant shuts down on a thread of its own, waited for at most
-/// [`CLOSE_TIMEOUT`]: RustDDS 0.15 joins its discovery and event-loop threads there, and the
-/// discovery thread blocks while its queue to the event loop is full, so that no node hangs
-/// at its exit. Past the timeout the node goes on (and exits); its peers forget it when its
-/// lease runs out.
+/// the participant. So that no node hangs at its exit, the participant shuts down on a thread
+/// of its own, waited for at most [`CLOSE_TIMEOUT`]: RustDDS 0.15 joins its discovery and
+/// event-loop threads there, and the discovery thread blocks while its queue to the event loop
+/// is full. Past the timeout the node goes on (and exits); its peers forget it when its lease
+/// runs out.
 pub async fn close(node: Node, spinner: Spinner, context: Context) {
     crate::rosout::detach();
     drop(node);

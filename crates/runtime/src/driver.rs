@@ -32,8 +32,9 @@ pub trait WorldLink {
     fn send_metrics(&mut self, msg: MissionMetricsMsg);
     /// Sees the world after each step (visualization, recording); nothing by default.
     fn observe(&mut self, _world: &WorldRuntime) {}
-    /// The next incoming message, or `None` once `until` has passed (or nothing can arrive
-    /// any more).
+    /// The next incoming message: one already waiting even when `until` has passed (a phase
+    /// whose time is up still takes those), else the first to arrive before `until`; `None`
+    /// when none does (or nothing can arrive any more).
     fn recv(&mut self, until: Instant) -> impl Future<Output = Option<Incoming>>;
 }
 
