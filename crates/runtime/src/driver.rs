@@ -32,9 +32,8 @@ pub trait WorldLink {
     fn send_metrics(&mut self, msg: MissionMetricsMsg);
     /// Sees the world after each step (visualization, recording); nothing by default.
     fn observe(&mut self, _world: &WorldRuntime) {}
-    /// The next incoming message: one already waiting even when `until` has passed (a phase
-    /// whose time is up still takes those), else the first to arrive before `until`; `None`
-    /// when none does (or nothing can arrive any more).
+    /// The next incoming message, or `None` once `until` has passed (or nothing can arrive
+    /// any more).
     fn recv(&mut self, until: Instant) -> impl Future<Output = Option<Incoming>>;
 }
 
@@ -48,7 +47,7 @@ pub enum Pace {
         deadline: Duration,
     },
     /// One step every `period`: the tiles phase has the first half of it, the actions phase
-    /// the rest, whatever any UAV does; what is not waiting at a phase's end is missed.
+    /// the rest, whatever any UAV does; what has not arrived by a phase's end is missed.
     RealTime {
         /// The step period.
         period: Duration,
@@ -321,26 +320,10 @@ async fn collect<L: WorldLink>(
             }
         }
     }
-    // A world that was late to look (descheduled past `until`) still takes the answers that
-    // are already waiting, up to a bound (another mission's traffic may never stop coming).
-    for _ in 0..DRAIN_AT_DEADLINE {
-        if done(world) {
-            break;
-        }
-        match link.recv(Instant::now()).await {
-            Some(msg) => {
-                take(world, msg);
-            }
-            None => break,
-        }
-    }
     if done(world) {
         resend.learn(began.elapsed(), resent);
     }
 }
-
-/// The most messages a phase takes once its time is up (those already waiting).
-const DRAIN_AT_DEADLINE: usize = 256;
 
 /// Hands `msg` to the world; whether it was accepted.
 fn take(world: &mut WorldRuntime, msg: Incoming) -> bool {
