@@ -251,19 +251,22 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
     let uavs = UAVS.to_string();
     // Real-time at 50 Hz for 500 steps (10 s), so that the mission outlasts the probe's
     // discovery even on a slow machine; the probe returns as soon as it has seen everything.
+    // The probe starts first: target_sim_node logs one line, at its start, and ros2-client's
+    // /rosout writers keep a line for 10 s only, less than rclpy's start and discovery can
+    // take on a slow machine.
     let uavs_set = format!("uavs={uavs}");
-    swarm.spawn(
-        "world_node",
-        &bin("world_node"),
-        &["--set", &uavs_set, "--set", "steps=500", "--rate-hz", "50"],
-    );
-    swarm.spawn_followers("random");
     let probe = repo().join("tests/ros/rclpy_probe.py");
     swarm.spawn(
         "rclpy_probe",
         &python,
         &[probe.to_str().unwrap(), &uavs, "30"],
     );
+    swarm.spawn(
+        "world_node",
+        &bin("world_node"),
+        &["--set", &uavs_set, "--set", "steps=500", "--rate-hz", "50"],
+    );
+    swarm.spawn_followers("random");
     let seen = swarm.probe_output("rclpy_probe");
     let nodes = seen["nodes"].as_array().unwrap();
     assert!(nodes.iter().any(|n| n == "/uav_4/uav_node"), "{nodes:?}");

@@ -76,6 +76,9 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
                             break Ok(true);
                         }
                         Ok(step) => {
+                            if step.is_multiple_of(PROGRESS_EVERY) {
+                                tracing::info!(step, "progress");
+                            }
                             if let Err(e) = publish_ahead(&mut sim, step) {
                                 break Err(e);
                             }
@@ -99,3 +102,6 @@ pub fn run(args: TargetSimArgs) -> Result<bool> {
         outcome
     })
 }
+
+/// The node logs `progress step=N` every this many steps (on stderr and `/rosout`).
+const PROGRESS_EVERY: u32 = 100;
