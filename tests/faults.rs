@@ -296,7 +296,6 @@ fn a_killed_world_node_leaves_a_readable_report_and_recording() {
             .args(["-c", PYTHON_STREAM_READ])
             .arg(&mcap),
         "the Python MCAP reader",
-        common::PROCESS_TIMEOUT,
     );
     let n: u64 = String::from_utf8_lossy(&read.stdout)
         .trim()

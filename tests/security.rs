@@ -118,13 +118,12 @@ fn an_intruder_without_the_credentials_changes_nothing_and_is_counted() {
     );
     start_mission(&mut swarm, &team, "", 11, false, None);
     let r = report_of(&mut swarm, "");
-    let mut intruder = swarm.take("intruder");
     assert!(
-        common::wait_or_diagnose("intruder", &mut intruder, common::PROCESS_TIMEOUT, None)
-            .success(),
+        swarm.wait("intruder").success(),
         "the intruder ran to the end"
     );
     let mut out = String::new();
+    let intruder = swarm.child("intruder");
     std::io::Read::read_to_string(intruder.stdout.as_mut().unwrap(), &mut out).unwrap();
     let sent: serde_json::Value = serde_json::from_str(&out).expect("the intruder's counts");
 

@@ -251,9 +251,9 @@ fn rclpy_sees_the_nodes_and_topics_and_receives_the_score() {
     let uavs = UAVS.to_string();
     // Real-time at 50 Hz for 500 steps (10 s), so that the mission outlasts the probe's
     // discovery even on a slow machine; the probe returns as soon as it has seen everything.
-    // The probe starts first: target_sim_node logs one line, at its start, and ros2-client's
-    // /rosout writers keep a line for 10 s only, less than rclpy's start and discovery can
-    // take on a slow machine.
+    // The probe starts first: ros2-client's /rosout writers keep a line for 10 s only, and
+    // target_sim_node logs only when it joins and every 100 steps (2 s here), while rclpy's
+    // start and discovery can take longer on a slow machine.
     let uavs_set = format!("uavs={uavs}");
     let probe = repo().join("tests/ros/rclpy_probe.py");
     swarm.spawn(
@@ -416,7 +416,6 @@ fn a_recorded_mission_opens_in_the_python_mcap_reader_with_every_topic() {
             .arg(repo().join("tests/ros/mcap_check.py"))
             .arg(&mcap),
         "tests/ros/mcap_check.py",
-        common::PROCESS_TIMEOUT,
     );
     assert!(
         check.status.success(),

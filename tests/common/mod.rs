@@ -118,18 +118,15 @@ pub fn mission_sh_from(
         .arg(dir)
         .args(["--netns", &netns_name(name), "--"])
         .args(world_opts);
-    output_within(&mut cmd, "launch_scripts/mission.sh", PROCESS_TIMEOUT)
+    output_within(&mut cmd, "launch_scripts/mission.sh")
 }
 
-/// `cmd`'s output, as [`Command::output`], waiting at most `timeout` (then as
+/// `cmd`'s output, as [`Command::output`], waiting at most [`PROCESS_TIMEOUT`] (then as
 /// [`wait_or_diagnose`]).
-pub fn output_within(cmd: &mut Command, name: &str, timeout: Duration) -> Output {
-    let mut child = cmd
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("{name} does not start: {e}"));
-    let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
+pub fn output_within(cmd: &mut Command, name: &str) -> Output {
+    fn read_all(
+        pipe: Option<impl std::io::Read + Send + 'static>,
+    ) -> std::thread::JoinHandle<Vec<u8>> {
         std::thread::spawn(move || {
             let mut bytes = Vec::new();
             if let Some(mut p) = pipe {
@@ -137,10 +134,15 @@ pub fn output_within(cmd: &mut Command, name: &str, timeout: Duration) -> Output
             }
             bytes
         })
-    };
-    let out = drain(child.stdout.take().map(|p| Box::new(p) as _));
-    let err = drain(child.stderr.take().map(|p| Box::new(p) as _));
-    let status = wait_or_diagnose(name, &mut child, timeout, None);
+    }
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("{name} does not start: {e}"));
+    let out = read_all(child.stdout.take());
+    let err = read_all(child.stderr.take());
+    let status = wait_or_diagnose(name, &mut child, None);
     Output {
         status,
         stdout: out.join().unwrap(),
@@ -148,17 +150,12 @@ pub fn output_within(cmd: &mut Command, name: &str, timeout: Duration) -> Output
     }
 }
 
-/// Waits for `child` (`name`) to end, at most `timeout`. Past it, records what every thread
+/// Waits for `child` (`name`) to end, at most [`PROCESS_TIMEOUT`]. Past it, records what every thread
 /// of it and of its descendants is doing (gdb's backtraces where gdb is installed, else the
 /// kernel's wait channels), kills them and panics with that and the tail of every log in
 /// `logs`.
-pub fn wait_or_diagnose(
-    name: &str,
-    child: &mut Child,
-    timeout: Duration,
-    logs: Option<&Path>,
-) -> ExitStatus {
-    let until = Instant::now() + timeout;
+pub fn wait_or_diagnose(name: &str, child: &mut Child, logs: Option<&Path>) -> ExitStatus {
+    let until = Instant::now() + PROCESS_TIMEOUT;
     loop {
         if let Some(status) = child.try_wait().expect("a child's status") {
             return status;
@@ -172,7 +169,7 @@ pub fn wait_or_diagnose(
     let mut report = format!(
         "{name} (pid {}) did not end within {} s; processes {pids:?}\n",
         child.id(),
-        timeout.as_secs()
+        PROCESS_TIMEOUT.as_secs()
     );
     for &pid in &pids {
         report.push_str(&threads_of(pid));
@@ -437,10 +434,9 @@ impl Swarm {
     /// Waits for the process `name` (started last as a probe) and returns what it printed
     /// as JSON, after checking that it succeeded.
     pub fn probe_output(&mut self, name: &str) -> serde_json::Value {
-        let mut probe = self.take(name);
-        let status = wait_or_diagnose(name, &mut probe, PROCESS_TIMEOUT, Some(&self.dir));
+        let status = self.wait(name);
         let mut out = String::new();
-        std::io::Read::read_to_string(probe.stdout.as_mut().unwrap(), &mut out).unwrap();
+        std::io::Read::read_to_string(self.child(name).stdout.as_mut().unwrap(), &mut out).unwrap();
         assert!(status.success(), "{name}: {status}: {out}");
         serde_json::from_str(&out).unwrap_or_else(|e| panic!("{name} printed no JSON ({e}): {out}"))
     }
@@ -449,17 +445,11 @@ impl Swarm {
         &mut self.children.iter_mut().find(|(n, _)| n == name).unwrap().1
     }
 
-    /// Removes the process `name` from the swarm (its caller waits for it).
-    pub fn take(&mut self, name: &str) -> Child {
-        let at = self.children.iter().position(|(n, _)| n == name).unwrap();
-        self.children.remove(at).1
-    }
-
     /// Waits for the process `name` to end, at most [`PROCESS_TIMEOUT`]
     /// ([`wait_or_diagnose`], with the tails of the swarm's logs).
     pub fn wait(&mut self, name: &str) -> ExitStatus {
         let dir = self.dir.clone();
-        wait_or_diagnose(name, self.child(name), PROCESS_TIMEOUT, Some(&dir))
+        wait_or_diagnose(name, self.child(name), Some(&dir))
     }
 }
 
