@@ -49,6 +49,10 @@
 #                     at the world's step STEP: kill NODE (SIGKILL), pause it for SECONDS
 #                     (SIGSTOP, then SIGCONT; default 1), or restart it (SIGKILL, then a new
 #                     process with the same options: a new incarnation that rejoins). Repeatable.
+#   --cpu-quota PCT   run every node in a fresh cgroup limited to PCT% of one CPU per 100 ms
+#                     (cgroup v2 cpu.max, or v1 cpu.cfs_quota_us): the nodes then run in bursts
+#                     and stall in between, as on a host that steals the CPUs; needs a writable
+#                     cgroup cpu controller (root)
 #
 # A target_sim_node or uav_node that exits with status 75 (its DDS threads ended, e.g. after
 # a pause) is started again at once and rejoins the mission.
@@ -79,6 +83,7 @@ netfault_join=0
 faults=()
 stagger_ms=0
 node_join=()
+cpu_quota=
 while [[ $# -gt 0 ]]; do
   case "$1" in
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
@@ -98,6 +103,7 @@ while [[ $# -gt 0 ]]; do
     --netfault) netfaults+=("$2"); shift 2 ;;
     --netfault-during-join) netfault_join=1; shift ;;
     --fault) faults+=("$2"); shift 2 ;;
+    --cpu-quota) cpu_quota=$2; shift 2 ;;
     --stagger-ms) stagger_ms=$2; shift 2 ;;
     --join-timeout-s) node_join=(--join-timeout-s "$2" --idle-timeout-s "$2"); shift 2 ;;
     --) shift; world_opts=("$@"); break ;;
@@ -119,6 +125,11 @@ for p in "${partitions[@]}"; do
   [[ $hosts != 0 && "$p" =~ ^[0-9]+@[0-9]+:[0-9.]+$ && ${p%%@*} -lt $hosts ]] ||
     { echo "mission.sh: --partition $p: expected H@STEP:SECONDS with --hosts, H below the number of hosts" >&2; exit 2; }
 done
+if [[ -n $cpu_quota ]]; then
+  max_quota=$(( 100 * $(nproc) ))
+  [[ "$cpu_quota" =~ ^[0-9]+$ && $cpu_quota -ge 1 && $cpu_quota -le $max_quota ]] ||
+    { echo "mission.sh: --cpu-quota = $cpu_quota: must be an integer in 1..=$max_quota (percent of one CPU)" >&2; exit 2; }
+fi
 if [[ $host == 1 && ${#interfaces[@]} -eq 0 ]]; then
   echo "mission.sh: --host-network needs the interfaces named with --interface IP" >&2; exit 2
 fi
@@ -165,9 +176,30 @@ cleanup() {
   for p in "${pids[@]}"; do pkill -KILL -P "$p" 2>/dev/null || true; kill -KILL "$p" 2>/dev/null || true; done
   if [[ $hosts != 0 ]]; then "$here/hosts.sh" delete "$netns" 2>/dev/null || true
   elif [[ $host == 0 ]]; then "$here/netns.sh" delete "$netns" 2>/dev/null || true; fi
+  if [[ -n $cgroup ]]; then
+    echo $$ >"$(dirname "$cgroup")/cgroup.procs" 2>/dev/null || true
+    for _ in 1 2 3 4 5 6 7 8 9 10; do rmdir "$cgroup" 2>/dev/null && break; sleep 0.2; done
+  fi
 }
+cgroup=
 trap cleanup EXIT
 trap 'exit 130' INT TERM
+
+# --cpu-quota: this shell joins a fresh cgroup, and every node it starts with it.
+if [[ -n $cpu_quota ]]; then
+  if grep -qw cpu /sys/fs/cgroup/cgroup.controllers 2>/dev/null; then
+    cgroup=/sys/fs/cgroup/argus-$$
+    mkdir "$cgroup" && echo "$(( cpu_quota * 1000 )) 100000" >"$cgroup/cpu.max" ||
+      { echo "mission.sh: --cpu-quota: cannot make the cgroup $cgroup (cgroup v2, needs root)" >&2; exit 2; }
+  else
+    v1=$(awk '$3 == "cgroup" && $4 ~ /(^|,)cpu(,|$)/ { print $2; exit }' /proc/mounts)
+    [[ -n $v1 ]] || { echo "mission.sh: --cpu-quota: no cgroup cpu controller is mounted" >&2; exit 2; }
+    cgroup=$v1/argus-$$
+    mkdir "$cgroup" && echo 100000 >"$cgroup/cpu.cfs_period_us" && echo $(( cpu_quota * 1000 )) >"$cgroup/cpu.cfs_quota_us" ||
+      { echo "mission.sh: --cpu-quota: cannot make the cgroup $cgroup (cgroup v1, needs root)" >&2; exit 2; }
+  fi
+  echo $$ >"$cgroup/cgroup.procs"
+fi
 
 # The host (0-based, with --hosts) each node runs on.
 host_of() {

@@ -4,6 +4,8 @@
 //!
 //! - a UAV killed in real time costs the other UAVs nothing, and the mission equals the
 //!   in-process replay without the dead UAV's messages;
+//! - on a host that starves every node of CPU, a real-time mission equals the replay of the
+//!   misses the world recorded;
 //! - a restarted uav_node rejoins within a bounded number of steps;
 //! - a paused uav_node (its DDS threads end) is restarted and takes part again;
 //! - a paused world_node builds its participant again and the mission goes on;
@@ -104,6 +106,26 @@ fn real_time_a_killed_uav_costs_the_others_nothing() {
     assert_misses_within(&r, &[2], 50, 150);
     assert!(r.counters.missed_actions[2] >= 90, "{:?}", r.counters);
     // The same mission in one process, without exactly the messages the world did without.
+    let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
+    assert_same_run(&r, &reference.tracks, &reference.metrics);
+}
+
+/// On a host that steals the CPUs (every node in one cgroup that may run 25 ms of each
+/// 100 ms), UAVs miss phases, answer late and take a later step's sensing before an inbox;
+/// the world records it all, and the run equals the replay of its misses.
+#[test]
+fn real_time_on_a_starved_host_equals_the_replay_of_its_misses() {
+    let (out, dir) = run(
+        "rt-starved",
+        &["--cpu-quota", "25"],
+        &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
+    );
+    let r = assert_completed(&out, &dir);
+    assert!(
+        r.misses.len() >= 10,
+        "the quota must cost the UAVs some phases: {:?}",
+        r.counters
+    );
     let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
     assert_same_run(&r, &reference.tracks, &reference.metrics);
 }

@@ -17,6 +17,12 @@ uint64[] tile_masks
 uint16[] stamps
 Sighting[] uav_sightings
 Sighting[] target_sightings
+# The sender's own account since its previous MapTiles (0 and false in relayed deltas): how
+# many steps' sensing it did not take in between, and whether it left the inbox of its
+# previous sensing untaken (so it merged nothing and did not act at that step). The world
+# records both among its misses, so that the in-process replay does what the UAV did.
+uint32 unsensed_steps
+bool inbox_skipped
 # Tag: HMAC-SHA256, truncated, under the sending UAV's mission key (docs/security.md);
 # all zero in the deltas relayed inside an Inbox, which the Inbox's tag covers.
 uint8[16] auth

@@ -57,6 +57,12 @@ pub struct MapTilesMsg {
     /// MT sightings.
     #[serde(deserialize_with = "bounded::sightings")]
     pub target_sightings: Vec<SightingMsg>,
+    /// Steps whose sensing the sender did not take since its previous tiles (0 in relayed
+    /// deltas).
+    pub unsensed_steps: u32,
+    /// Whether the sender left the inbox of its previous sensing untaken: it merged nothing
+    /// and did not act at that step (false in relayed deltas).
+    pub inbox_skipped: bool,
     /// Its tag ([`auth`]; all zero in the deltas the world relays inside an inbox).
     pub auth: [u8; TAG_LEN],
 }
@@ -378,6 +384,7 @@ impl MapTilesMsg {
             .seq(self.stamps.len(), 2)
             .sightings(self.uav_sightings.len())
             .sightings(self.target_sightings.len());
+        c.prim(4).prim(1);
         // The tag: bytes, unaligned.
         c.0 += TAG_LEN;
         c.0
@@ -396,6 +403,8 @@ impl MapTilesMsg {
             stamps: d.stamps.clone(),
             uav_sightings: d.uav_sightings.iter().map(|&s| s.into()).collect(),
             target_sightings: d.target_sightings.iter().map(|&s| s.into()).collect(),
+            unsensed_steps: 0,
+            inbox_skipped: false,
             auth: [0; TAG_LEN],
         }
     }

@@ -139,6 +139,12 @@ pub enum Missed {
     TilesLate,
     /// Its action (phase 4): it stayed in place.
     Action,
+    /// Its sensing: the UAV never took it (it came after a later step's), so it sensed,
+    /// published and merged nothing at that step. Told by the UAV with its next tiles.
+    Sensing,
+    /// Its inbox: the UAV sensed but never took its inbox (the next sensing came first), so
+    /// it merged nothing and did not act at that step. Told by the UAV with its next tiles.
+    Inbox,
 }
 
 /// One message the world did without: `uav`'s `what` at `step`.
@@ -185,7 +191,8 @@ pub struct MissionReport {
     pub tracks: Vec<Vec<Cell>>,
     /// Every relayed delivery.
     pub deliveries: Vec<Delivery>,
-    /// Every message the world did without, in order.
+    /// Every message the world did without, in the order it learnt of them (a UAV tells of a
+    /// sensing or an inbox it did not take with its next tiles).
     #[serde(default)]
     pub misses: Vec<Miss>,
     /// Every restarted uav_node that took over its id.
@@ -231,6 +238,9 @@ pub struct WorldRuntime {
     absent: Vec<bool>,
     /// Per UAV: the incarnation whose messages are taken (none before its first tiles).
     incarnation: Vec<Option<u64>>,
+    /// Per UAV: the steps before this one are accounted for (what it told with its tiles of
+    /// the sensings and inboxes it did not take is among the misses).
+    accounted: Vec<u32>,
     misses: Vec<Miss>,
     rejoins: Vec<Rejoin>,
     /// Whether this step's inboxes have been made, and each one made.
@@ -270,6 +280,7 @@ impl WorldRuntime {
             actions: vec![None; m],
             absent: vec![false; m],
             incarnation: vec![None; m],
+            accounted: vec![0; m],
             misses: Vec::new(),
             rejoins: Vec::new(),
             relayed: false,
@@ -387,7 +398,9 @@ impl WorldRuntime {
         let (mission, whom) = (msg.mission_id, Role::Uav(msg.from_uav));
         self.authenticate(&mut msg, mission, whom)?;
         self.heard_from(msg.mission_id, msg.from_uav, incarnation, sent_at);
+        let account = (msg.unsensed_steps, msg.inbox_skipped);
         let result = msg.into_delta(&self.ctx, step).and_then(|d| {
+            self.take_account(&d, incarnation, account)?;
             self.ctx.current_step(d.step, step)?;
             let i = d.from as usize;
             match self.incarnation[i] {
@@ -404,6 +417,8 @@ impl WorldRuntime {
                     });
                     self.tiles_in[i] = false;
                     self.actions[i] = None;
+                    // The new process tells only of its own steps.
+                    self.accounted[i] = self.accounted[i].max(step);
                     tracing::info!(
                         uav = d.from,
                         step,
@@ -434,6 +449,64 @@ impl WorldRuntime {
             self.counters.refused_at(e, sent_at, step);
         }
         result
+    }
+
+    /// Records what the current process of UAV `d.from` tells with its tiles of step
+    /// `d.step` (late ones too): the sensings it did not take since its previous tiles
+    /// (`unsensed`, the steps just before `d.step`), and whether it left the inbox of its
+    /// previous sensing untaken, each step once. Another process's account is not taken.
+    fn take_account(
+        &mut self,
+        d: &MapDelta,
+        incarnation: u64,
+        (unsensed, inbox_skipped): (u32, bool),
+    ) -> Result<(), WireError> {
+        let i = usize::from(d.from);
+        let t = d.step;
+        let bad = |field: &'static str, value: String, allowed: String| WireError::Field {
+            field,
+            value,
+            allowed,
+        };
+        let first_unsensed = t.checked_sub(unsensed).ok_or_else(|| {
+            bad(
+                "unsensed_steps",
+                unsensed.to_string(),
+                format!("at most the step ({t})"),
+            )
+        })?;
+        let previous = first_unsensed.checked_sub(1);
+        if inbox_skipped && previous.is_none() {
+            return Err(bad(
+                "inbox_skipped",
+                "true".to_owned(),
+                format!("false: no sensing before step {t} after {unsensed} unsensed"),
+            ));
+        }
+        if self.incarnation[i].is_some_and(|known| known != incarnation) {
+            return Ok(());
+        }
+        let from = self.accounted[i];
+        if t < from {
+            return Ok(());
+        }
+        let uav = d.from;
+        if let Some(p) = previous.filter(|&p| inbox_skipped && p >= from) {
+            self.misses.push(Miss {
+                step: p,
+                uav,
+                what: Missed::Inbox,
+            });
+        }
+        for step in first_unsensed.max(from)..t {
+            self.misses.push(Miss {
+                step,
+                uav,
+                what: Missed::Sensing,
+            });
+        }
+        self.accounted[i] = t;
+        Ok(())
     }
 
     /// A late answer of this mission's live process for `uav` shows it is alive, only slow:
@@ -860,10 +933,15 @@ impl UavRuntime {
             }
             _ => {}
         }
+        // What this process did since its previous tiles, for the world's record.
+        let previous = self.tiles.as_ref().map(|t| t.step);
+        let acted = self.action.map(|a| a.step);
         self.agent.sense(&s);
         self.agent.publish(&mut self.delta);
         let mut out = MapTilesMsg::from_delta(self.ctx.mission_id, &self.delta);
         out.incarnation = self.incarnation;
+        out.unsensed_steps = previous.map_or(s.step, |p| s.step - p - 1);
+        out.inbox_skipped = previous.is_some_and(|p| acted != Some(p));
         self.seal(&mut out);
         self.tiles = Some(out.clone());
         Ok(out)

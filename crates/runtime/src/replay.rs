@@ -9,7 +9,8 @@ use std::collections::HashSet;
 
 /// Runs the mission of `config` with one [`UavRuntime`] per UAV and the world's own targets,
 /// dropping the tiles and actions that `misses` lists (a [`Missed::TilesLate`] is taken after
-/// the relay). Every UAV still senses, merges and acts, as a live process would.
+/// the relay). Every UAV senses, merges and acts as its live process did: not at all at a
+/// [`Missed::Sensing`], and only senses at a [`Missed::Inbox`].
 pub fn replay(
     config: &MissionConfig,
     policies: &dyn PolicyFactory,
@@ -27,6 +28,9 @@ pub fn replay(
         let mut late = Vec::new();
         for (sensing, uav) in world.sensing().into_iter().zip(&mut uavs) {
             let id = sensing.uav;
+            if missed.contains(&(step, id, Missed::Sensing)) {
+                continue;
+            }
             let tiles = uav
                 .on_sensing(sensing)
                 .expect("the world's sensing is valid");
@@ -44,6 +48,12 @@ pub fn replay(
         }
         for (inbox, uav) in inboxes.into_iter().zip(&mut uavs) {
             let id = inbox.uav;
+            if [Missed::Sensing, Missed::Inbox]
+                .iter()
+                .any(|&what| missed.contains(&(step, id, what)))
+            {
+                continue;
+            }
             let action = uav.on_inbox(inbox).expect("the world's inbox is valid");
             if !world.is_done() && !missed.contains(&(step, id, Missed::Action)) {
                 world

@@ -780,3 +780,109 @@ fn below_the_sensing_range_the_distributed_maps_equal_the_in_process_maps_step_b
         "UAVs must meet in a FOV out of range ({fov_only})"
     );
 }
+
+/// One thread, the world waiting for nobody: UAV 1 takes the next sensing before the inboxes
+/// of `skipped` steps (so it neither merges nor acts there), and UAV 3 never gets the
+/// sensings of `unsensed` steps. Each tells of it with its next tiles, and the world records
+/// it; the replay of the recorded misses is the run.
+#[test]
+fn a_uav_that_did_not_take_a_sensing_or_an_inbox_is_replayed_as_it_ran() {
+    let _cores = shared_cores();
+    let cfg = MissionConfig {
+        steps: 120,
+        seed: 3,
+        ..MissionConfig::default()
+    };
+    let spec = PolicySpec::Pamts;
+    let skipped = [10u32, 11, 40, 41, 42, 70];
+    let unsensed = [20u32, 21, 55];
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
+    let mut uavs: Vec<UavRuntime> = (0..cfg.uavs as u16)
+        .map(|i| UavRuntime::new(cfg.clone(), MISSION, i, 1, spec.build(&cfg, i)))
+        .collect();
+    loop {
+        let t = world.step();
+        for (msg, u) in world.sensing().into_iter().zip(&mut uavs) {
+            if msg.uav == 3 && unsensed.contains(&t) {
+                continue;
+            }
+            world.on_tiles(u.on_sensing(msg).unwrap()).unwrap();
+        }
+        let inboxes: Vec<_> = (0..cfg.uavs as u16).map(|r| world.relay_for(r)).collect();
+        for (inbox, u) in inboxes.into_iter().zip(&mut uavs) {
+            let id = inbox.uav;
+            if id == 1 && skipped.contains(&t) {
+                continue;
+            }
+            match u.on_inbox(inbox) {
+                Ok(action) if !world.is_done() => world.on_action(action).unwrap(),
+                Ok(_) => {}
+                // A UAV that did not sense this step refuses its inbox (as its node does).
+                Err(e) => assert!(id == 3 && unsensed.contains(&t), "{e}"),
+            }
+        }
+        if world.is_done() {
+            break;
+        }
+        world.advance();
+    }
+    let report = world.report();
+    let told = |uav: u16, what: Missed| -> Vec<u32> {
+        let mut v: Vec<_> = report
+            .misses
+            .iter()
+            .filter(|m| m.uav == uav && m.what == what)
+            .map(|m| m.step)
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(told(1, Missed::Inbox), skipped);
+    assert_eq!(told(3, Missed::Sensing), unsensed);
+    assert_eq!(told(1, Missed::Action), skipped);
+    assert!(report
+        .misses
+        .iter()
+        .all(|m| (m.uav == 1 || m.uav == 3) && m.what != Missed::TilesLate));
+    let reference = replay(&cfg, &spec, &report.misses).unwrap();
+    assert_eq!(report.tracks, reference.tracks);
+    assert_eq!(report.metrics, reference.metrics);
+    // Without those accounts the replay is another run: the record is what makes it equal.
+    let untold: Vec<_> = report
+        .misses
+        .iter()
+        .copied()
+        .filter(|m| !matches!(m.what, Missed::Inbox | Missed::Sensing))
+        .collect();
+    assert_ne!(replay(&cfg, &spec, &untold).unwrap().tracks, report.tracks);
+}
+
+/// An account a UAV cannot have given is refused and counted, and takes no effect.
+#[test]
+fn an_impossible_account_of_unsensed_steps_is_refused() {
+    let _cores = shared_cores();
+    let cfg = config();
+    let mut world = WorldRuntime::new(cfg.clone(), MISSION).unwrap();
+    let mut uav = UavRuntime::new(cfg.clone(), MISSION, 0, 1, PolicySpec::Pamts.build(&cfg, 0));
+    let good = uav.on_sensing(world.sensing().swap_remove(0)).unwrap();
+    assert_eq!((good.unsensed_steps, good.inbox_skipped), (0, false));
+    for bad in [
+        MapTilesMsg {
+            unsensed_steps: 1,
+            ..good.clone()
+        },
+        MapTilesMsg {
+            inbox_skipped: true,
+            ..good.clone()
+        },
+    ] {
+        let e = world.on_tiles(bad).unwrap_err().to_string();
+        assert!(
+            e.contains("unsensed_steps") || e.contains("inbox_skipped"),
+            "{e}"
+        );
+    }
+    assert_eq!(world.counters().malformed, 2);
+    world.on_tiles(good).unwrap();
+    assert!(world.report().misses.is_empty());
+}
