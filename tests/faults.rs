@@ -55,9 +55,7 @@ fn assert_completed(out: &Output, dir: &Path) -> MissionReport {
 /// `r`'s tracks and metrics equal `tracks` and `metrics`; otherwise names the first step at
 /// which they part.
 fn assert_same_run(r: &MissionReport, tracks: &[Vec<argus_core::Cell>], metrics: &EpisodeMetrics) {
-    if let Some(t) =
-        (0..r.tracks.len().max(tracks.len())).find(|&t| r.tracks.get(t) != tracks.get(t))
-    {
+    if let Some(t) = r.first_step_apart(tracks) {
         panic!(
             "the tracks part at step {t}: {:?} against {:?}; misses {:?}",
             r.tracks.get(t),

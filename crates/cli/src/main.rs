@@ -9,6 +9,7 @@
 //! argus average --checkpoints A,B,... --out FILE
 //! argus export [--run runs/train] [--out models/policy.onnx]
 //! argus render [--policy P] [--uav K] [--out DIR] [scenario options]
+//! argus replay --report FILE --policy P [--exec sample|greedy]
 //! ```
 
 mod average;
@@ -16,6 +17,7 @@ mod compare;
 mod eval;
 mod export;
 mod render;
+mod replay;
 mod select;
 mod sweep;
 mod train;
@@ -49,6 +51,9 @@ enum Command {
     Export(export::ExportArgs),
     /// Draw one episode as an animated GIF and PNG frames.
     Render(Box<render::RenderArgs>),
+    /// Hold a distributed mission's report to its in-process replay without the messages it
+    /// missed: the same tracks and metrics, or the first step at which they part.
+    Replay(replay::ReplayArgs),
 }
 
 fn main() {
@@ -62,6 +67,7 @@ fn main() {
         Command::Average(args) => average::run(&args),
         Command::Export(args) => export::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Replay(args) => replay::run(&args),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

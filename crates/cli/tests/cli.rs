@@ -1018,3 +1018,99 @@ fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `argus replay` holds a world's report to the in-process run without the messages it
+/// missed: a report made with misses (inboxes a UAV did not take, a sensing, tiles) is the
+/// same run; a changed track, or the same report without its inbox misses, parts at a step it
+/// names; a report with a rejoin, or of another policy, is refused.
+#[test]
+fn replay_holds_a_report_to_the_in_process_run_without_its_misses() {
+    use argus_core::MissionConfig;
+    use argus_policies::PolicySpec;
+    use argus_runtime::{Miss, Missed, Rejoin};
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("replay");
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = MissionConfig {
+        steps: 80,
+        seed: 3,
+        ..MissionConfig::default()
+    };
+    let mut misses = vec![];
+    for step in [10, 11, 30, 31, 32, 50] {
+        misses.push(Miss {
+            step,
+            uav: 1,
+            what: Missed::Inbox,
+        });
+    }
+    misses.push(Miss {
+        step: 20,
+        uav: 3,
+        what: Missed::Sensing,
+    });
+    misses.push(Miss {
+        step: 40,
+        uav: 0,
+        what: Missed::Tiles,
+    });
+    // The world's report of that run records what it did without, as a world_node does.
+    let report = argus_runtime::replay(&config, &PolicySpec::Pamts, &misses).unwrap();
+    assert!(report.misses.len() > misses.len(), "{:?}", report.misses);
+    let write = |name: &str, r: &argus_runtime::MissionReport| {
+        let path = dir.join(name);
+        std::fs::write(&path, serde_json::to_string(r).unwrap()).unwrap();
+        path.display().to_string()
+    };
+    let replay =
+        |path: &str, policy: &str| argus(&["replay", "--report", path, "--policy", policy]);
+
+    let o = replay(&write("same.json", &report), "pamts");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("the same run: 80 steps of 5 UAVs"), "{out}");
+    assert!(
+        out.contains("6 inbox") && out.contains("1 sensing"),
+        "{out}"
+    );
+
+    let mut moved = report.clone();
+    moved.tracks[33][2].x += 1;
+    let o = replay(&write("moved.json", &moved), "pamts");
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("parts from its replay at step 33"),
+        "{}",
+        stderr(&o)
+    );
+
+    let mut untold = report.clone();
+    untold.misses.retain(|m| m.what != Missed::Inbox);
+    let o = replay(&write("untold.json", &untold), "pamts");
+    assert!(!o.status.success(), "the inbox misses must matter");
+    assert!(
+        stderr(&o).contains("parts from its replay at step"),
+        "{}",
+        stderr(&o)
+    );
+
+    let o = replay(&write("same.json", &report), "a-cmommt");
+    assert!(!o.status.success(), "another policy is another run");
+
+    let mut rejoined = report.clone();
+    rejoined.rejoins.push(Rejoin {
+        step: 40,
+        uav: 2,
+        incarnation: 9,
+    });
+    let o = replay(&write("rejoined.json", &rejoined), "pamts");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("rejoin"), "{}", stderr(&o));
+
+    let o = replay(dir.join("none.json").to_str().unwrap(), "pamts");
+    assert!(
+        stderr(&o).contains("cannot read the report"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!stderr(&o).contains("panicked"));
+}

@@ -211,6 +211,14 @@ pub struct MissionReport {
     pub phase_us: Vec<PhaseTimes>,
 }
 
+impl MissionReport {
+    /// The first step at which `tracks` (`tracks[t][i]`: UAV `i`'s cell at step `t`) differ
+    /// from this report's, a step that one side lacks included; none if they are the same.
+    pub fn first_step_apart(&self, tracks: &[Vec<Cell>]) -> Option<usize> {
+        (0..self.tracks.len().max(tracks.len())).find(|&t| self.tracks.get(t) != tracks.get(t))
+    }
+}
+
 /// One step's time by phase, microseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PhaseTimes {
