@@ -5,7 +5,7 @@
 use anyhow::{bail, Context as _, Result};
 use argus_args::{Exec, PolicyArg};
 use argus_core::MissionConfig;
-use argus_runtime::{replay, MissionReport};
+use argus_runtime::{replay_with_rejoins, MissionReport};
 use clap::Args;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -33,11 +33,11 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         .with_context(|| format!("cannot read the report {}", args.report.display()))?;
     let report: MissionReport = serde_json::from_str(&text)
         .with_context(|| format!("{} is not a world_node report", args.report.display()))?;
-    if let Some(r) = report.rejoins.first() {
+    if let Some(r) = report.rejoins.iter().find(|r| !r.first_tiles) {
         bail!(
-            "the report holds {} rejoin(s) (UAV {} took a new process at step {}): the replay \
-             runs one process per UAV for the whole mission, so it cannot stand for this run",
-            report.rejoins.len(),
+            "UAV {}'s new process took over at step {} with tiles that were not its first (it \
+             had sensed steps before, which the world did not take): the replay cannot stand for \
+             that process",
             r.uav,
             r.step
         );
@@ -49,7 +49,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         steps: report.steps_run,
         ..report.config.clone()
     };
-    let reference = replay(&config, &policy, &report.misses)
+    let reference = replay_with_rejoins(&config, &policy, &report.misses, &report.rejoins)
         .with_context(|| format!("the mission of {}", args.report.display()))?;
     let tracks = &reference.tracks;
     if let Some(t) = report.first_step_apart(tracks) {

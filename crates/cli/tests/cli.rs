@@ -1022,7 +1022,8 @@ fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
 /// `argus replay` holds a world's report to the in-process run without the messages it
 /// missed: a report made with misses (inboxes a UAV did not take, a sensing, tiles) is the
 /// same run; a changed track, or the same report without its inbox misses, parts at a step it
-/// names; a report with a rejoin, or of another policy, is refused.
+/// names; a report of another policy parts, and one whose restarted process had sensed before
+/// it took over is refused.
 #[test]
 fn replay_holds_a_report_to_the_in_process_run_without_its_misses() {
     use argus_core::MissionConfig;
@@ -1096,15 +1097,36 @@ fn replay_holds_a_report_to_the_in_process_run_without_its_misses() {
     let o = replay(&write("same.json", &report), "a-cmommt");
     assert!(!o.status.success(), "another policy is another run");
 
+    // A new process that had sensed before it took over cannot be stood for.
     let mut rejoined = report.clone();
     rejoined.rejoins.push(Rejoin {
         step: 40,
         uav: 2,
         incarnation: 9,
+        first_tiles: false,
     });
     let o = replay(&write("rejoined.json", &rejoined), "pamts");
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("rejoin"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not its first"), "{}", stderr(&o));
+
+    // UAV 2 dies after step 25 and a new process takes over at 40: the same run.
+    let mut dead = misses.clone();
+    for step in 26..40 {
+        for what in [Missed::Tiles, Missed::Action] {
+            dead.push(Miss { step, uav: 2, what });
+        }
+    }
+    let restart = Rejoin {
+        step: 40,
+        uav: 2,
+        incarnation: 9,
+        first_tiles: true,
+    };
+    let restarted =
+        argus_runtime::replay_with_rejoins(&config, &PolicySpec::Pamts, &dead, &[restart]).unwrap();
+    assert_eq!(restarted.rejoins, vec![restart]);
+    let o = replay(&write("restarted.json", &restarted), "pamts");
+    assert!(o.status.success(), "{}", stderr(&o));
 
     let o = replay(dir.join("none.json").to_str().unwrap(), "pamts");
     assert!(

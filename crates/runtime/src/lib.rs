@@ -19,7 +19,7 @@ mod replay;
 mod targets;
 
 pub use driver::{drive, drive_observed, Incoming, MissionError, Pace, WorldLink, FIRST_CONTACT};
-pub use replay::replay;
+pub use replay::{replay, replay_with_rejoins};
 pub use targets::TargetSimRuntime;
 
 use argus_auth::{Key, MissionKeys, Role};
@@ -167,6 +167,10 @@ pub struct Rejoin {
     pub uav: u16,
     /// The new incarnation.
     pub incarnation: u64,
+    /// Whether those were the new process's first tiles (it had sensed nothing before
+    /// `step`, as it told): then the replay starts a new process for `uav` at `step`.
+    #[serde(default)]
+    pub first_tiles: bool,
 }
 
 /// What the world node writes when a mission ends: its figures, its record and its counters.
@@ -422,6 +426,7 @@ impl WorldRuntime {
                         step,
                         uav: d.from,
                         incarnation,
+                        first_tiles: account.0 == d.step,
                     });
                     self.tiles_in[i] = false;
                     self.actions[i] = None;

@@ -3,9 +3,9 @@
 //! died, answered late or lost messages), it replays the same mission in one thread, the
 //! world doing without exactly those messages, and must give the same tracks and metrics.
 
-use crate::{Miss, Missed, MissionReport, UavRuntime, WorldRuntime};
+use crate::{Miss, Missed, MissionReport, Rejoin, UavRuntime, WorldRuntime};
 use argus_core::{ConfigError, MissionConfig, PolicyFactory};
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// Runs the mission of `config` with one [`UavRuntime`] per UAV and the world's own targets,
 /// dropping the tiles and actions that `misses` lists (a [`Missed::TilesLate`] is taken after
@@ -16,15 +16,43 @@ pub fn replay(
     policies: &dyn PolicyFactory,
     misses: &[Miss],
 ) -> Result<MissionReport, ConfigError> {
+    replay_with_rejoins(config, policies, misses, &[])
+}
+
+/// [`replay`] with restarted uav_nodes: at each rejoin's step a new process (a fresh
+/// [`UavRuntime`] of that incarnation) takes the UAV's place before it senses, as a process
+/// whose takeover tiles were its first did ([`Rejoin::first_tiles`]).
+pub fn replay_with_rejoins(
+    config: &MissionConfig,
+    policies: &dyn PolicyFactory,
+    misses: &[Miss],
+    rejoins: &[Rejoin],
+) -> Result<MissionReport, ConfigError> {
     const MISSION: u64 = 1;
     let mut world = WorldRuntime::new(config.clone(), MISSION)?;
     let missed: HashSet<(u32, u16, Missed)> =
         misses.iter().map(|m| (m.step, m.uav, m.what)).collect();
-    let mut uavs: Vec<UavRuntime> = (0..config.uavs as u16)
-        .map(|id| UavRuntime::new(config.clone(), MISSION, id, 1, policies.build(config, id)))
+    let restarts: HashMap<(u32, u16), u64> = rejoins
+        .iter()
+        .map(|r| ((r.step, r.uav), r.incarnation))
         .collect();
+    let uav = |id: u16, incarnation: u64| {
+        UavRuntime::new(
+            config.clone(),
+            MISSION,
+            id,
+            incarnation,
+            policies.build(config, id),
+        )
+    };
+    let mut uavs: Vec<UavRuntime> = (0..config.uavs as u16).map(|id| uav(id, 1)).collect();
     loop {
         let step = world.step();
+        for (id, u) in uavs.iter_mut().enumerate() {
+            if let Some(&incarnation) = restarts.get(&(step, id as u16)) {
+                *u = uav(id as u16, incarnation);
+            }
+        }
         let mut late = Vec::new();
         for (sensing, uav) in world.sensing().into_iter().zip(&mut uavs) {
             let id = sensing.uav;

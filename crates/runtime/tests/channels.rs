@@ -7,8 +7,8 @@ use argus_core::{Cell, Episode, EpisodeMetrics, Mission, MissionConfig, PolicyFa
 use argus_msgs::{InboxMsg, MapTilesMsg, MissionMetricsMsg, SensingMsg, UavActionMsg};
 use argus_policies::PolicySpec;
 use argus_runtime::{
-    drive, replay, Counters, Delivery, Incoming, Missed, MissionReport, Pace, TargetSimRuntime,
-    UavRuntime, WorldLink, WorldRuntime, FIRST_CONTACT, TARGET_LOOKAHEAD,
+    drive, replay, replay_with_rejoins, Counters, Delivery, Incoming, Missed, MissionReport, Pace,
+    TargetSimRuntime, UavRuntime, WorldLink, WorldRuntime, FIRST_CONTACT, TARGET_LOOKAHEAD,
 };
 use std::collections::VecDeque;
 use std::sync::mpsc::{channel, Receiver, Sender};
@@ -696,6 +696,13 @@ fn a_restarted_uav_recovers_what_its_peers_hold() {
     let report = world.report();
     assert_eq!(report.counters.rejoins[2], 1);
     assert_eq!(report.rejoins[0].step, back);
+    assert!(report.rejoins[0].first_tiles, "{:?}", report.rejoins);
+    // The replay with a new process for UAV 2 from the rejoin is the run.
+    let reference = replay_with_rejoins(&cfg, &spec, &report.misses, &report.rejoins).unwrap();
+    assert_eq!(report.tracks, reference.tracks);
+    assert_eq!(report.metrics, reference.metrics);
+    let without = replay(&cfg, &spec, &report.misses).unwrap();
+    assert_ne!(without.tracks, report.tracks, "the new process must matter");
     assert!(report
         .misses
         .iter()
