@@ -668,7 +668,11 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         net: Arc::new(trainer.policy.clone()),
         selection: ActionSelection::Sample,
     };
-    let summary = MetricsSummary::of(&evaluate(&eval_cfg, &factory, args.eval_episodes)?);
+    // `--eval-episodes 0` skips the evaluation (the report's `evaluation` is then null).
+    let summary = (args.eval_episodes > 0)
+        .then(|| evaluate(&eval_cfg, &factory, args.eval_episodes))
+        .transpose()?
+        .map(|episodes| MetricsSummary::of(&episodes));
     let done = trainer.episodes_done();
     let trained = if resumed_at > 0 {
         format!(
@@ -678,10 +682,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     } else {
         format!("trained {done} episodes")
     };
-    println!(
-        "{trained} in {wall:.0} s; evaluation over {} episodes (seeds 0..): {summary}",
-        summary.episodes,
-    );
+    match &summary {
+        Some(summary) => println!(
+            "{trained} in {wall:.0} s; evaluation over {} episodes (seeds 0..): {summary}",
+            summary.episodes,
+        ),
+        None => println!("{trained} in {wall:.0} s; no evaluation (--eval-episodes 0)"),
+    }
     let report = serde_json::json!({
         "episodes": trainer.episodes_done(),
         "wall_s_this_process": wall,

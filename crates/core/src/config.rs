@@ -60,6 +60,14 @@ pub struct RewardWeights {
     pub local_exploration: f64,
     /// Weight of the global exploration term g_r2.
     pub global_exploration: f64,
+    /// Split each target's share of l_r1 evenly among the UAVs within d_s of it (off: the
+    /// paper's l_r1, where every UAV near a target earns it in full; docs/model.md §6).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub shared_tracking: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Default for RewardWeights {
@@ -70,6 +78,7 @@ impl Default for RewardWeights {
             history_tracking: 0.2,
             local_exploration: 0.7,
             global_exploration: 0.3,
+            shared_tracking: false,
         }
     }
 }

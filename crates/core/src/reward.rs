@@ -37,10 +37,20 @@ impl RewardTerms {
 
 /// l_r1 = min(sum over targets with d < d_s of d_s / (20 d), 1), d = 0 counted as 1.
 pub fn local_tracking(sensing_range: f64, target_distances: impl IntoIterator<Item = f64>) -> f64 {
-    target_distances
+    shared_local_tracking(sensing_range, target_distances.into_iter().map(|d| (d, 1)))
+}
+
+/// l_r1 with each target's term divided by its watchers, the UAVs within d_s of it (this one
+/// included): `min(sum over targets with d < d_s of d_s / (20 d w), 1)` for pairs `(d, w)`.
+/// `w = 1` for every target is the paper's l_r1; a `w` of 0 counts as 1.
+pub fn shared_local_tracking(
+    sensing_range: f64,
+    targets: impl IntoIterator<Item = (f64, u32)>,
+) -> f64 {
+    targets
         .into_iter()
-        .filter(|&d| d < sensing_range)
-        .map(|d| sensing_range / (20.0 * if d == 0.0 { 1.0 } else { d }))
+        .filter(|&(d, _)| d < sensing_range)
+        .map(|(d, w)| sensing_range / (20.0 * if d == 0.0 { 1.0 } else { d } * f64::from(w.max(1))))
         .sum::<f64>()
         .min(1.0)
 }
@@ -98,6 +108,21 @@ mod tests {
         // Clipped at 1: five targets on the UAV's cell give 1.25.
         assert_eq!(local_tracking(5.0, [0.0; 5]), 1.0);
         assert_eq!(local_tracking(5.0, []), 0.0);
+    }
+
+    #[test]
+    fn shared_local_tracking_by_hand() {
+        // d_s = 5: a target at 2 watched by 2 UAVs (0.0625), one at 0 watched by this UAV
+        // alone (0.25), one at 1 by 4 (0.0625), one at 5 (not < d_s).
+        let r = shared_local_tracking(5.0, [(2.0, 2), (0.0, 1), (1.0, 4), (5.0, 1)]);
+        assert!((r - 0.375).abs() < 1e-12);
+        // With one watcher each it is the paper's l_r1.
+        assert_eq!(
+            shared_local_tracking(5.0, [(0.0, 1), (2.0, 1), (5.0, 1)]),
+            local_tracking(5.0, [0.0, 2.0, 5.0])
+        );
+        // Still clipped at 1.
+        assert_eq!(shared_local_tracking(5.0, [(0.0, 1); 5]), 1.0);
     }
 
     #[test]

@@ -28,6 +28,8 @@ pub struct Mission {
     delta: MapDelta,
     rewards: Vec<RewardTerms>,
     agent_beta: Vec<f64>,
+    /// Per target, the UAVs within d_s of it at this step (all 1 unless `shared_tracking`).
+    watchers: Vec<u32>,
     global_beta: f64,
     eta: f64,
 }
@@ -56,6 +58,7 @@ impl Mission {
             delta: MapDelta::default(),
             rewards: vec![RewardTerms::default(); m],
             agent_beta: vec![0.0; m],
+            watchers: Vec::new(),
             global_beta: 0.0,
             eta: 0.0,
             config,
@@ -152,6 +155,18 @@ impl Mission {
         let uav_cells = self.world.uav_cells();
         let target_cells = self.world.target_cells();
         let reach2 = d_s * d_s;
+        let watchers = &mut self.watchers;
+        watchers.clear();
+        if cfg.reward.shared_tracking {
+            watchers.extend(target_cells.iter().map(|t| {
+                uav_cells
+                    .iter()
+                    .filter(|u| (u.dist2(*t) as f64) < reach2)
+                    .count() as u32
+            }));
+        } else {
+            watchers.resize(target_cells.len(), 1);
+        }
         for i in 0..self.agents.len() {
             let me = uav_cells[i];
             fn near(
@@ -168,7 +183,14 @@ impl Mission {
             let k = self.agents[i].knowledge();
             let beta = reward::exploration_rate(k.cells().step_sum(), t, cells);
             self.rewards[i] = RewardTerms {
-                local_tracking: reward::local_tracking(d_s, near(me, target_cells, None, reach2)),
+                local_tracking: reward::shared_local_tracking(
+                    d_s,
+                    target_cells
+                        .iter()
+                        .zip(watchers.iter())
+                        .filter(|(c, _)| (me.dist2(**c) as f64) < reach2)
+                        .map(|(c, &w)| (me.dist(*c), w)),
+                ),
                 global_tracking,
                 history_tracking: k.target_value_sum_clipped(t, cfg.target_decay),
                 local_exploration: reward::exploration(

@@ -1,6 +1,7 @@
 //! The simulator: hand-computed tiny missions, determinism, independence from the order in
 //! which UAVs are stepped, and equality of the relayed delta merge with the full-map merge.
 
+use argus_core::reward::RewardTerms;
 use argus_core::{
     Action, Agent, AgentView, Footprint, MapDelta, Mission, MissionConfig, Policy, Rng, Sensing,
     TargetMotion, TargetSim, World,
@@ -441,4 +442,63 @@ fn the_team_view_marks_the_uav_counts_the_others_and_the_targets_and_averages_th
         assert_eq!(o[2 * plane..3 * plane].iter().sum::<f32>(), 2.0);
         assert_eq!(o[3 * plane..].iter().sum::<f32>(), 2.0);
     }
+}
+
+#[test]
+fn shared_tracking_splits_each_targets_l_r1_among_its_watchers() {
+    // Crowded: 8 UAVs and 3 targets on a 12 x 12 grid, so UAVs often share a target.
+    let cfg = |shared: bool| {
+        let mut c = MissionConfig {
+            grid_length: 12,
+            grid_width: 12,
+            uavs: 8,
+            targets: 3,
+            steps: 80,
+            sensing_range: 4.0,
+            seed: 5,
+            ..MissionConfig::default()
+        };
+        c.reward.shared_tracking = shared;
+        c
+    };
+    let mut paper = Vec::new();
+    run_checking(cfg(false), |m| paper.push(m.rewards().to_vec()));
+    let (mut step, mut split) = (0, 0);
+    run_checking(cfg(true), |m| {
+        let w = m.world();
+        let d_s = m.config().sensing_range;
+        for (i, (r, p)) in m.rewards().iter().zip(&paper[step]).enumerate() {
+            // Every other term (and the tracks: Wander ignores the reward) is unchanged.
+            let other = RewardTerms {
+                local_tracking: p.local_tracking,
+                ..*r
+            };
+            assert_eq!(other, *p, "step {step} UAV {i}");
+            let p = p.local_tracking;
+            let me = w.uav_cells()[i];
+            let expect: f64 = if step == 0 {
+                0.0
+            } else {
+                w.target_cells()
+                    .iter()
+                    .filter(|t| me.dist(**t) < d_s)
+                    .map(|t| {
+                        let watchers = w.uav_cells().iter().filter(|u| u.dist(*t) < d_s).count();
+                        d_s / (20.0 * me.dist(*t).max(1.0) * watchers as f64)
+                    })
+                    .sum::<f64>()
+                    .min(1.0)
+            };
+            assert!(
+                (r.local_tracking - expect).abs() < 1e-12,
+                "step {step} UAV {i}"
+            );
+            assert!(r.local_tracking <= p, "step {step} UAV {i}");
+            if r.local_tracking < p {
+                split += 1;
+            }
+        }
+        step += 1;
+    });
+    assert!(split > 20, "only {split} UAV-steps shared a target");
 }
