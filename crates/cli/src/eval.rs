@@ -3,7 +3,7 @@
 use anyhow::Result;
 use argus_args::ScenarioArgs;
 use argus_args::{Exec, PolicyArg};
-use argus_core::{evaluate, Estimate, MetricsSummary};
+use argus_core::{evaluate_with, Estimate, MetricsSummary, RewardTerms};
 use clap::Args;
 
 /// Options of `argus eval`.
@@ -22,6 +22,10 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also report what the reward paid (docs/model.md §6): per UAV and episode, each term
+    /// summed over the steps (unweighted) and the weighted return, mean and standard error.
+    #[arg(long)]
+    pub rewards: bool,
     #[command(flatten)]
     pub scenario: ScenarioArgs,
 }
@@ -32,7 +36,11 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     let episodes = args.episodes as usize;
     let policy = args.policy.load(args.exec)?;
     policy.check(&config)?;
-    let summary = MetricsSummary::of(&evaluate(&config, &policy, episodes)?);
+    let runs = evaluate_with(&config, &policy, episodes, |e| (e.metrics, e.returns))?;
+    let summary = MetricsSummary::of(&runs.iter().map(|r| r.0).collect::<Vec<_>>());
+    let returns = args
+        .rewards
+        .then(|| return_estimates(&runs, &config.reward));
     let exec = policy.is_onnx().then_some(args.exec.name());
     if args.json {
         let out = serde_json::json!({
@@ -45,6 +53,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             "sigma": summary.sigma,
             "beta": summary.beta,
         });
+        let out = match &returns {
+            Some(rows) => {
+                let mut out = out;
+                out["returns"] = rows
+                    .iter()
+                    .map(|(name, e)| (name.to_string(), serde_json::json!(e)))
+                    .collect::<serde_json::Map<_, _>>()
+                    .into();
+                out
+            }
+            None => out,
+        };
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
@@ -64,6 +84,30 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         for (name, e) in rows {
             println!("{name:<8} {:>10.4} {:>10.4}", e.mean, e.se);
         }
+        if let Some(rows) = &returns {
+            println!("per UAV and episode (each term unweighted; return weighted):");
+            for (name, e) in rows {
+                println!("{name:<8} {:>10.3} {:>10.3}", e.mean, e.se);
+            }
+        }
     }
     Ok(())
+}
+
+/// Each reward term's per-UAV episode sum and the weighted return, over the episodes.
+fn return_estimates(
+    runs: &[(argus_core::EpisodeMetrics, RewardTerms)],
+    weights: &argus_core::RewardWeights,
+) -> Vec<(&'static str, Estimate)> {
+    let mut rows: Vec<(&'static str, Estimate)> = RewardTerms::default()
+        .named()
+        .iter()
+        .enumerate()
+        .map(|(k, (name, _))| (*name, Estimate::of(runs.iter().map(|r| r.1.named()[k].1))))
+        .collect();
+    rows.push((
+        "return",
+        Estimate::of(runs.iter().map(|r| r.1.total(weights))),
+    ));
+    rows
 }

@@ -57,6 +57,41 @@ fn eval_json_reports_metrics() {
 }
 
 #[test]
+fn eval_rewards_reports_each_term_and_the_weighted_return() {
+    let run = |w: &str| {
+        let o = argus(&words(&format!(
+            "eval --policy pamts --episodes 3 --seed 2 --json --rewards --set grid_length=20 \
+             --set grid_width=20 --set steps=40 --set reward.local_tracking={w}"
+        )));
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON on stdout");
+        let r = |k: &str| v["returns"][k]["mean"].as_f64().unwrap();
+        let terms = ["l_r1", "g_r1", "h_r1", "l_r2", "g_r2", "r3", "r4"].map(r);
+        (terms, r("return"))
+    };
+    let (terms, ret) = run("0.6");
+    // The default weights, r3 and r4 unweighted: the return is the terms' weighted sum.
+    let weights = [0.6, 0.2, 0.2, 0.7, 0.3, 1.0, 1.0];
+    let sum: f64 = terms.iter().zip(weights).map(|(t, w)| t * w).sum();
+    assert!(
+        (ret - sum).abs() < 1e-9,
+        "return {ret}, weighted terms {sum}"
+    );
+    assert!(terms[0] > 0.0 && terms[0] <= 40.0, "l_r1 {}", terms[0]);
+    assert!(terms[5] <= 0.0 && terms[6] <= 0.0);
+    // A weight changes the return, not the terms.
+    let (terms2, ret2) = run("1.6");
+    assert_eq!(terms, terms2);
+    assert!((ret2 - ret - terms[0]).abs() < 1e-9);
+    // Without the flag there is no "returns".
+    let o = argus(&words(
+        "eval --policy random --episodes 1 --json --set steps=5",
+    ));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v.get("returns").is_none());
+}
+
+#[test]
 fn eval_table_and_default_scenario() {
     let scenario = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/default.toml");
     let o = argus(&[

@@ -23,6 +23,30 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
+    /// The terms by their paper names, in the order of the fields.
+    pub fn named(&self) -> [(&'static str, f64); 7] {
+        [
+            ("l_r1", self.local_tracking),
+            ("g_r1", self.global_tracking),
+            ("h_r1", self.history_tracking),
+            ("l_r2", self.local_exploration),
+            ("g_r2", self.global_exploration),
+            ("r3", self.proximity),
+            ("r4", self.boundary),
+        ]
+    }
+
+    /// Adds `k` times `other`, term by term.
+    pub fn add_scaled(&mut self, other: &RewardTerms, k: f64) {
+        self.local_tracking += k * other.local_tracking;
+        self.global_tracking += k * other.global_tracking;
+        self.history_tracking += k * other.history_tracking;
+        self.local_exploration += k * other.local_exploration;
+        self.global_exploration += k * other.global_exploration;
+        self.proximity += k * other.proximity;
+        self.boundary += k * other.boundary;
+    }
+
     /// r = sum of the weighted tracking and exploration terms, plus r3 and r4 (eqs. 28-35).
     pub fn total(&self, w: &RewardWeights) -> f64 {
         w.local_tracking * self.local_tracking
@@ -156,5 +180,11 @@ mod tests {
         let expect = 0.6 + 0.1 + 0.2 + 0.35 - 0.3 - 0.2 - 5.0;
         assert!((t.total(&RewardWeights::default()) - expect).abs() < 1e-12);
         assert_eq!(boundary(false), 0.0);
+        // total is linear, so a sum of steps' terms gives the sum of their totals.
+        let mut sum = RewardTerms::default();
+        sum.add_scaled(&t, 2.0);
+        sum.add_scaled(&t, 0.5);
+        assert!((sum.total(&RewardWeights::default()) - 2.5 * expect).abs() < 1e-12);
+        assert_eq!(sum.named()[3], ("l_r2", 1.25));
     }
 }

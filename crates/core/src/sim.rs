@@ -247,14 +247,19 @@ impl Mission {
         let mut actions = vec![Action::STAY; m];
         let mut tracks = Vec::with_capacity(mission.config.steps as usize + 1);
         tracks.push(mission.world.uav_cells().to_vec());
+        let mut returns = RewardTerms::default();
         while !mission.is_done() {
             mission.act(&mut policies, &mut actions);
             mission.step(&actions);
             tracks.push(mission.world.uav_cells().to_vec());
+            for r in &mission.rewards {
+                returns.add_scaled(r, 1.0 / m as f64);
+            }
         }
         Ok(Episode {
             metrics: mission.metrics(),
             tracks,
+            returns,
         })
     }
 }
@@ -266,6 +271,9 @@ pub struct Episode {
     pub metrics: EpisodeMetrics,
     /// `tracks[t][i]`: UAV `i`'s cell at step `t`.
     pub tracks: Vec<Vec<Cell>>,
+    /// Each reward term summed over the episode's steps, averaged over the UAVs (unweighted;
+    /// `returns.total(&config.reward)` is the mean per-UAV return, undiscounted).
+    pub returns: RewardTerms,
 }
 
 /// Runs `episodes` episodes (seeds `config.seed + i`) in parallel and returns their metrics
@@ -275,6 +283,16 @@ pub fn evaluate(
     factory: &dyn PolicyFactory,
     episodes: usize,
 ) -> Result<Vec<EpisodeMetrics>, ConfigError> {
+    evaluate_with(config, factory, episodes, |e| e.metrics)
+}
+
+/// [`evaluate`], keeping what `keep` takes of each [`Episode`].
+pub fn evaluate_with<T: Send>(
+    config: &MissionConfig,
+    factory: &dyn PolicyFactory,
+    episodes: usize,
+    keep: impl Fn(Episode) -> T + Sync,
+) -> Result<Vec<T>, ConfigError> {
     config.validate()?;
     (0..episodes as u64)
         .into_par_iter()
@@ -283,7 +301,7 @@ pub fn evaluate(
                 seed: episode_seed(config.seed, i),
                 ..config.clone()
             };
-            Mission::run(cfg, factory).map(|e| e.metrics)
+            Mission::run(cfg, factory).map(&keep)
         })
         .collect()
 }

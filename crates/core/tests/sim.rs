@@ -502,3 +502,21 @@ fn shared_tracking_splits_each_targets_l_r1_among_its_watchers() {
     });
     assert!(split > 20, "only {split} UAV-steps shared a target");
 }
+
+#[test]
+fn an_episodes_returns_are_its_rewards_summed_over_the_steps_per_uav() {
+    let cfg = small(3);
+    let run = Mission::run(cfg.clone(), &wander).unwrap();
+    let mut sum = RewardTerms::default();
+    let m = run_checking(cfg, |m| {
+        for r in m.rewards() {
+            sum.add_scaled(r, 0.25);
+        }
+    });
+    assert_eq!(m.metrics(), run.metrics);
+    // The check before the first step sees no rewards yet (all zero).
+    for ((name, a), (_, b)) in run.returns.named().iter().zip(sum.named()) {
+        assert!((a - b).abs() < 1e-9, "{name}: {a} against {b}");
+    }
+    assert!(run.returns.local_exploration != 0.0 && run.returns.history_tracking > 0.0);
+}
