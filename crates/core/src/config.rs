@@ -60,14 +60,36 @@ pub struct RewardWeights {
     pub local_exploration: f64,
     /// Weight of the global exploration term g_r2.
     pub global_exploration: f64,
-    /// Split each target's share of l_r1 evenly among the UAVs within d_s of it (off: the
-    /// paper's l_r1, where every UAV near a target earns it in full; docs/model.md §6).
-    #[serde(default, skip_serializing_if = "is_false")]
-    pub shared_tracking: bool,
+    /// Weight of the proximity penalty r3 (the paper: 1, fixed).
+    #[serde(skip_serializing_if = "is_one")]
+    pub proximity: f64,
+    /// Which UAVs near a target earn its share of l_r1 (docs/model.md §6).
+    #[serde(default, skip_serializing_if = "TrackingCredit::is_each")]
+    pub tracking_credit: TrackingCredit,
 }
 
-fn is_false(b: &bool) -> bool {
-    !*b
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+
+/// Which of the UAVs within d_s of a target earn its term of l_r1 (docs/model.md §6, key
+/// `reward.tracking_credit`). Only `each` is the paper's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackingCredit {
+    /// Every one, in full (the paper).
+    #[default]
+    Each,
+    /// Every one, the term divided by their number.
+    Shared,
+    /// The nearest only (the term divided among those tied nearest).
+    Nearest,
+}
+
+impl TrackingCredit {
+    fn is_each(&self) -> bool {
+        *self == Self::Each
+    }
 }
 
 impl Default for RewardWeights {
@@ -78,7 +100,8 @@ impl Default for RewardWeights {
             history_tracking: 0.2,
             local_exploration: 0.7,
             global_exploration: 0.3,
-            shared_tracking: false,
+            proximity: 1.0,
+            tracking_credit: TrackingCredit::Each,
         }
     }
 }
@@ -313,6 +336,7 @@ impl MissionConfig {
             ("reward.history_tracking", self.reward.history_tracking),
             ("reward.local_exploration", self.reward.local_exploration),
             ("reward.global_exploration", self.reward.global_exploration),
+            ("reward.proximity", self.reward.proximity),
         ];
         for (field, w) in weights {
             check(w.is_finite(), field, w, || "must be a finite number".into())?;

@@ -20,7 +20,8 @@ pub mod world;
 
 pub use agent::Agent;
 pub use config::{
-    ConfigError, FovShape, MissionConfig, RewardWeights, TargetMotion, MAX_VIEW_REACH,
+    ConfigError, FovShape, MissionConfig, RewardWeights, TargetMotion, TrackingCredit,
+    MAX_VIEW_REACH,
 };
 pub use geometry::{Action, Cell, Footprint, Grid};
 pub use maps::{Knowledge, MapDelta, Sighting};

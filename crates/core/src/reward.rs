@@ -47,14 +47,15 @@ impl RewardTerms {
         self.boundary += k * other.boundary;
     }
 
-    /// r = sum of the weighted tracking and exploration terms, plus r3 and r4 (eqs. 28-35).
+    /// r = sum of the weighted tracking and exploration terms, plus r3 (weight 1 in the
+    /// paper) and r4 (eqs. 28-35).
     pub fn total(&self, w: &RewardWeights) -> f64 {
         w.local_tracking * self.local_tracking
             + w.global_tracking * self.global_tracking
             + w.history_tracking * self.history_tracking
             + w.local_exploration * self.local_exploration
             + w.global_exploration * self.global_exploration
-            + self.proximity
+            + w.proximity * self.proximity
             + self.boundary
     }
 }
@@ -64,7 +65,7 @@ pub fn local_tracking(sensing_range: f64, target_distances: impl IntoIterator<It
     shared_local_tracking(sensing_range, target_distances.into_iter().map(|d| (d, 1)))
 }
 
-/// l_r1 with each target's term divided by its watchers, the UAVs within d_s of it (this one
+/// l_r1 with each target's term divided by the number of UAVs it is credited to (this one
 /// included): `min(sum over targets with d < d_s of d_s / (20 d w), 1)` for pairs `(d, w)`.
 /// `w = 1` for every target is the paper's l_r1; a `w` of 0 counts as 1.
 pub fn shared_local_tracking(
@@ -186,5 +187,10 @@ mod tests {
         sum.add_scaled(&t, 0.5);
         assert!((sum.total(&RewardWeights::default()) - 2.5 * expect).abs() < 1e-12);
         assert_eq!(sum.named()[3], ("l_r2", 1.25));
+        let half = RewardWeights {
+            proximity: 0.5,
+            ..RewardWeights::default()
+        };
+        assert!((t.total(&half) - (expect + 0.1)).abs() < 1e-12);
     }
 }

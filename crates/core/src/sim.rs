@@ -3,7 +3,7 @@
 //! episodes at once (rayon across episodes) into one observation buffer.
 
 use crate::agent::Agent;
-use crate::config::{ConfigError, MissionConfig};
+use crate::config::{ConfigError, MissionConfig, TrackingCredit};
 use crate::geometry::{Action, Cell, Footprint, Grid};
 use crate::maps::MapDelta;
 use crate::metrics::EpisodeMetrics;
@@ -28,8 +28,8 @@ pub struct Mission {
     delta: MapDelta,
     rewards: Vec<RewardTerms>,
     agent_beta: Vec<f64>,
-    /// Per target, the UAVs within d_s of it at this step (all 1 unless `shared_tracking`).
-    watchers: Vec<u32>,
+    /// Per target, the UAVs near it at this step (empty with the paper's l_r1).
+    watchers: Vec<Watchers>,
     global_beta: f64,
     eta: f64,
 }
@@ -155,17 +155,28 @@ impl Mission {
         let uav_cells = self.world.uav_cells();
         let target_cells = self.world.target_cells();
         let reach2 = d_s * d_s;
+        // Per target: the UAVs within d_s, the nearest one's squared distance and how many
+        // are that near.
+        let credit = cfg.reward.tracking_credit;
         let watchers = &mut self.watchers;
         watchers.clear();
-        if cfg.reward.shared_tracking {
+        if credit != TrackingCredit::Each {
             watchers.extend(target_cells.iter().map(|t| {
-                uav_cells
-                    .iter()
-                    .filter(|u| (u.dist2(*t) as f64) < reach2)
-                    .count() as u32
+                let mut w = Watchers {
+                    within: 0,
+                    nearest2: i64::MAX,
+                    nearest: 0,
+                };
+                for d2 in uav_cells.iter().map(|u| u.dist2(*t)) {
+                    w.within += u32::from((d2 as f64) < reach2);
+                    if d2 < w.nearest2 {
+                        (w.nearest2, w.nearest) = (d2, 1);
+                    } else if d2 == w.nearest2 {
+                        w.nearest += 1;
+                    }
+                }
+                w
             }));
-        } else {
-            watchers.resize(target_cells.len(), 1);
         }
         for i in 0..self.agents.len() {
             let me = uav_cells[i];
@@ -185,11 +196,21 @@ impl Mission {
             self.rewards[i] = RewardTerms {
                 local_tracking: reward::shared_local_tracking(
                     d_s,
-                    target_cells
-                        .iter()
-                        .zip(watchers.iter())
-                        .filter(|(c, _)| (me.dist2(**c) as f64) < reach2)
-                        .map(|(c, &w)| (me.dist(*c), w)),
+                    target_cells.iter().enumerate().filter_map(|(j, c)| {
+                        let d2 = me.dist2(*c);
+                        if (d2 as f64) >= reach2 {
+                            return None;
+                        }
+                        let w = match credit {
+                            TrackingCredit::Each => 1,
+                            TrackingCredit::Shared => watchers[j].within,
+                            TrackingCredit::Nearest if d2 == watchers[j].nearest2 => {
+                                watchers[j].nearest
+                            }
+                            TrackingCredit::Nearest => return None,
+                        };
+                        Some((me.dist(*c), w))
+                    }),
                 ),
                 global_tracking,
                 history_tracking: k.target_value_sum_clipped(t, cfg.target_decay),
@@ -262,6 +283,17 @@ impl Mission {
             returns,
         })
     }
+}
+
+/// The UAVs near one target at one step, for l_r1's credit (docs/model.md §6).
+#[derive(Clone, Copy, Debug)]
+struct Watchers {
+    /// UAVs within d_s.
+    within: u32,
+    /// The nearest UAV's squared distance.
+    nearest2: i64,
+    /// UAVs at that distance.
+    nearest: u32,
 }
 
 /// The outcome of one episode.

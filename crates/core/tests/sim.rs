@@ -4,7 +4,7 @@
 use argus_core::reward::RewardTerms;
 use argus_core::{
     Action, Agent, AgentView, Footprint, MapDelta, Mission, MissionConfig, Policy, Rng, Sensing,
-    TargetMotion, TargetSim, World,
+    TargetMotion, TargetSim, TrackingCredit, World,
 };
 use rand::seq::IndexedRandom;
 use rand::SeedableRng;
@@ -445,9 +445,9 @@ fn the_team_view_marks_the_uav_counts_the_others_and_the_targets_and_averages_th
 }
 
 #[test]
-fn shared_tracking_splits_each_targets_l_r1_among_its_watchers() {
+fn tracking_credit_shares_each_targets_l_r1_or_gives_it_to_the_nearest() {
     // Crowded: 8 UAVs and 3 targets on a 12 x 12 grid, so UAVs often share a target.
-    let cfg = |shared: bool| {
+    let cfg = |credit: TrackingCredit| {
         let mut c = MissionConfig {
             grid_length: 12,
             grid_width: 12,
@@ -458,49 +458,58 @@ fn shared_tracking_splits_each_targets_l_r1_among_its_watchers() {
             seed: 5,
             ..MissionConfig::default()
         };
-        c.reward.shared_tracking = shared;
+        c.reward.tracking_credit = credit;
         c
     };
     let mut paper = Vec::new();
-    run_checking(cfg(false), |m| paper.push(m.rewards().to_vec()));
-    let (mut step, mut split) = (0, 0);
-    run_checking(cfg(true), |m| {
-        let w = m.world();
-        let d_s = m.config().sensing_range;
-        for (i, (r, p)) in m.rewards().iter().zip(&paper[step]).enumerate() {
-            // Every other term (and the tracks: Wander ignores the reward) is unchanged.
-            let other = RewardTerms {
-                local_tracking: p.local_tracking,
-                ..*r
-            };
-            assert_eq!(other, *p, "step {step} UAV {i}");
-            let p = p.local_tracking;
-            let me = w.uav_cells()[i];
-            let expect: f64 = if step == 0 {
-                0.0
-            } else {
-                w.target_cells()
-                    .iter()
-                    .filter(|t| me.dist(**t) < d_s)
-                    .map(|t| {
-                        let watchers = w.uav_cells().iter().filter(|u| u.dist(*t) < d_s).count();
-                        d_s / (20.0 * me.dist(*t).max(1.0) * watchers as f64)
-                    })
-                    .sum::<f64>()
-                    .min(1.0)
-            };
-            assert!(
-                (r.local_tracking - expect).abs() < 1e-12,
-                "step {step} UAV {i}"
-            );
-            assert!(r.local_tracking <= p, "step {step} UAV {i}");
-            if r.local_tracking < p {
-                split += 1;
-            }
-        }
-        step += 1;
+    run_checking(cfg(TrackingCredit::Each), |m| {
+        paper.push(m.rewards().to_vec())
     });
-    assert!(split > 20, "only {split} UAV-steps shared a target");
+    for credit in [TrackingCredit::Shared, TrackingCredit::Nearest] {
+        let (mut step, mut less) = (0, 0);
+        run_checking(cfg(credit), |m| {
+            let w = m.world();
+            let d_s = m.config().sensing_range;
+            for (i, (r, p)) in m.rewards().iter().zip(&paper[step]).enumerate() {
+                // Every other term (and the tracks: Wander ignores the reward) is unchanged.
+                let other = RewardTerms {
+                    local_tracking: p.local_tracking,
+                    ..*r
+                };
+                assert_eq!(other, *p, "{credit:?} step {step} UAV {i}");
+                let p = p.local_tracking;
+                let me = w.uav_cells()[i];
+                let term = |t: &argus_core::Cell| -> f64 {
+                    let d = me.dist(*t);
+                    let near: Vec<f64> = w.uav_cells().iter().map(|u| u.dist(*t)).collect();
+                    let share = match credit {
+                        TrackingCredit::Shared => near.iter().filter(|&&e| e < d_s).count(),
+                        _ if near.iter().any(|&e| e < d) => return 0.0,
+                        _ => near.iter().filter(|&&e| e == d).count(),
+                    };
+                    d_s / (20.0 * d.max(1.0) * share as f64)
+                };
+                let expect: f64 = if step == 0 {
+                    0.0
+                } else {
+                    let near = w.target_cells().iter().filter(|t| me.dist(**t) < d_s);
+                    near.map(term).sum::<f64>().min(1.0)
+                };
+                let got = r.local_tracking;
+                assert!(
+                    (got - expect).abs() < 1e-12,
+                    "{credit:?} step {step} UAV {i}"
+                );
+                assert!(got <= p, "{credit:?} step {step} UAV {i}");
+                less += usize::from(got < p);
+            }
+            step += 1;
+        });
+        assert!(
+            less > 20,
+            "{credit:?}: only {less} UAV-steps shared a target"
+        );
+    }
 }
 
 #[test]
