@@ -121,6 +121,8 @@ fn bad_values_name_their_field() {
     rejects(&["reward.bogus=1"], "unknown field `bogus`");
     rejects(&["steps=-3"], "steps");
     rejects(&["fov=hexagon"], "fov");
+    rejects(&["reward.proximity=nan"], "reward.proximity");
+    rejects(&["reward.tracking_credit=all"], "tracking_credit");
     rejects(
         &["grid_length=2", "grid_width=2", "sensing_range=1", "uavs=5"],
         "uavs",
