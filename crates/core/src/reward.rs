@@ -75,7 +75,10 @@ pub fn shared_local_tracking(
     targets
         .into_iter()
         .filter(|&(d, _)| d < sensing_range)
-        .map(|(d, w)| sensing_range / (20.0 * if d == 0.0 { 1.0 } else { d } * f64::from(w.max(1))))
+        .map(|(d, w)| {
+            let d = if d == 0.0 { 1.0 } else { d };
+            sensing_range / (20.0 * d * f64::from(w.max(1)))
+        })
         .sum::<f64>()
         .min(1.0)
 }
@@ -146,8 +149,9 @@ mod tests {
             shared_local_tracking(5.0, [(0.0, 1), (2.0, 1), (5.0, 1)]),
             local_tracking(5.0, [0.0, 2.0, 5.0])
         );
-        // Still clipped at 1.
+        // Still clipped at 1; d = 0 counts as 1 before the division by w.
         assert_eq!(shared_local_tracking(5.0, [(0.0, 1); 5]), 1.0);
+        assert_eq!(shared_local_tracking(5.0, [(0.0, 2)]), 0.125);
     }
 
     #[test]
