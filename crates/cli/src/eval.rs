@@ -43,7 +43,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         .then(|| return_estimates(&runs, &config.reward));
     let exec = policy.is_onnx().then_some(args.exec.name());
     if args.json {
-        let out = serde_json::json!({
+        let mut out = serde_json::json!({
             "policy": args.policy.name(),
             "exec": exec,
             "episodes": episodes,
@@ -53,18 +53,13 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             "sigma": summary.sigma,
             "beta": summary.beta,
         });
-        let out = match &returns {
-            Some(rows) => {
-                let mut out = out;
-                out["returns"] = rows
-                    .iter()
-                    .map(|(name, e)| (name.to_string(), serde_json::json!(e)))
-                    .collect::<serde_json::Map<_, _>>()
-                    .into();
-                out
-            }
-            None => out,
-        };
+        if let Some(rows) = &returns {
+            out["returns"] = rows
+                .iter()
+                .map(|(name, e)| (name.to_string(), serde_json::json!(e)))
+                .collect::<serde_json::Map<_, _>>()
+                .into();
+        }
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(

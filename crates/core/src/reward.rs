@@ -60,18 +60,11 @@ impl RewardTerms {
     }
 }
 
-/// l_r1 = min(sum over targets with d < d_s of d_s / (20 d), 1), d = 0 counted as 1.
-pub fn local_tracking(sensing_range: f64, target_distances: impl IntoIterator<Item = f64>) -> f64 {
-    shared_local_tracking(sensing_range, target_distances.into_iter().map(|d| (d, 1)))
-}
-
-/// l_r1 with each target's term divided by the number of UAVs it is credited to (this one
-/// included): `min(sum over targets with d < d_s of d_s / (20 d w), 1)` for pairs `(d, w)`.
-/// `w = 1` for every target is the paper's l_r1; a `w` of 0 counts as 1.
-pub fn shared_local_tracking(
-    sensing_range: f64,
-    targets: impl IntoIterator<Item = (f64, u32)>,
-) -> f64 {
+/// l_r1 for pairs `(d, w)`, one per target: `min(sum over targets with d < d_s of
+/// d_s / (20 d w), 1)`, d = 0 counted as 1, each target's term divided by the number w of UAVs
+/// it is credited to (this one included; a `w` of 0 counts as 1). `w = 1` for every target is
+/// the paper's l_r1 (docs/model.md §6, `reward.tracking_credit`).
+pub fn local_tracking(sensing_range: f64, targets: impl IntoIterator<Item = (f64, u32)>) -> f64 {
     targets
         .into_iter()
         .filter(|&(d, _)| d < sensing_range)
@@ -131,10 +124,12 @@ mod tests {
 
     #[test]
     fn local_tracking_by_hand() {
-        // d_s = 5: targets at 0 (counts as 1 -> 0.25), 2 (0.125), 5 (not < d_s).
-        assert!((local_tracking(5.0, [0.0, 2.0, 5.0]) - 0.375).abs() < 1e-12);
+        // The paper's (one UAV credited per target), d_s = 5: targets at 0 (counts as 1 ->
+        // 0.25), 2 (0.125), 5 (not < d_s).
+        let paper = |ds: &[f64]| ds.iter().map(|&d| (d, 1)).collect::<Vec<_>>();
+        assert!((local_tracking(5.0, paper(&[0.0, 2.0, 5.0])) - 0.375).abs() < 1e-12);
         // Clipped at 1: five targets on the UAV's cell give 1.25.
-        assert_eq!(local_tracking(5.0, [0.0; 5]), 1.0);
+        assert_eq!(local_tracking(5.0, paper(&[0.0; 5])), 1.0);
         assert_eq!(local_tracking(5.0, []), 0.0);
     }
 
@@ -142,16 +137,10 @@ mod tests {
     fn shared_local_tracking_by_hand() {
         // d_s = 5: a target at 2 watched by 2 UAVs (0.0625), one at 0 watched by this UAV
         // alone (0.25), one at 1 by 4 (0.0625), one at 5 (not < d_s).
-        let r = shared_local_tracking(5.0, [(2.0, 2), (0.0, 1), (1.0, 4), (5.0, 1)]);
+        let r = local_tracking(5.0, [(2.0, 2), (0.0, 1), (1.0, 4), (5.0, 1)]);
         assert!((r - 0.375).abs() < 1e-12);
-        // With one watcher each it is the paper's l_r1.
-        assert_eq!(
-            shared_local_tracking(5.0, [(0.0, 1), (2.0, 1), (5.0, 1)]),
-            local_tracking(5.0, [0.0, 2.0, 5.0])
-        );
-        // Still clipped at 1; d = 0 counts as 1 before the division by w.
-        assert_eq!(shared_local_tracking(5.0, [(0.0, 1); 5]), 1.0);
-        assert_eq!(shared_local_tracking(5.0, [(0.0, 2)]), 0.125);
+        // d = 0 counts as 1 before the division by w.
+        assert_eq!(local_tracking(5.0, [(0.0, 2)]), 0.125);
     }
 
     #[test]

@@ -194,7 +194,7 @@ impl Mission {
             let k = self.agents[i].knowledge();
             let beta = reward::exploration_rate(k.cells().step_sum(), t, cells);
             self.rewards[i] = RewardTerms {
-                local_tracking: reward::shared_local_tracking(
+                local_tracking: reward::local_tracking(
                     d_s,
                     target_cells.iter().enumerate().filter_map(|(j, c)| {
                         let d2 = me.dist2(*c);
