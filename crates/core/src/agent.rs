@@ -6,7 +6,7 @@
 
 use crate::config::MissionConfig;
 use crate::geometry::{Action, Cell, Footprint, Grid};
-use crate::maps::{DeltaError, Knowledge, MapDelta, ObsParams};
+use crate::maps::{DeltaError, Knowledge, MapDelta, ObsParams, PreMerge};
 use crate::policy::{AgentView, Policy};
 use crate::rng::{uav_stream, Rng};
 use crate::sensing::Sensing;
@@ -102,6 +102,20 @@ impl Agent {
     /// [`Self::merge`] for a delta already checked against this mission (the relay's output).
     pub fn merge_trusted(&mut self, d: &MapDelta) {
         self.knowledge.merge_trusted(d, self.sensing.step);
+    }
+
+    /// Merges in-process, from a peer at the same step, what changed in its maps after version
+    /// `since`, as they stood before this step's merges ([`Knowledge::merge_peer`]; `saved`
+    /// and `peer_saved` are this agent's and the peer's [`PreMerge`]).
+    pub fn merge_peer(
+        &mut self,
+        saved: &mut PreMerge,
+        peer: &Agent,
+        peer_saved: &PreMerge,
+        since: u32,
+    ) {
+        self.knowledge
+            .merge_peer(saved, &peer.knowledge, peer_saved, since, self.sensing.step);
     }
 
     /// Writes o_t (docs/model.md §4) into `out` (`4 * crop * crop` floats).

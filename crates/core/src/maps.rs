@@ -122,20 +122,103 @@ impl StampGrid {
     #[inline]
     fn raise_run(&mut self, start: usize, src: &[u16]) -> bool {
         let dst = &mut self.seen[start..start + src.len()];
-        if src.iter().zip(dst.iter()).all(|(s, d)| s <= d) {
+        if !newer_run(src, dst) {
             return false;
         }
         let (mut before, mut after) = (0u64, 0u64);
-        let mut changed = false;
         for (d, &s) in dst.iter_mut().zip(src) {
             before += u64::from(d.saturating_sub(1));
-            changed |= s > *d;
             *d = (*d).max(s);
             after += u64::from(d.saturating_sub(1));
         }
         self.step_sum += after - before;
+        true
+    }
+
+    /// Raises `rows` rows of `len` cells, the first at `start` and each `stride` cells after
+    /// the last, to `src` at the same indices; whether any cell changed.
+    #[inline]
+    fn raise_rows(
+        &mut self,
+        src: &[u16],
+        start: usize,
+        stride: usize,
+        rows: usize,
+        len: usize,
+    ) -> bool {
+        if len == TILE_SIDE {
+            let (changed, grow) = raise_tile_rows(&mut self.seen, src, start, stride, rows);
+            self.step_sum += grow;
+            return changed;
+        }
+        let mut changed = false;
+        for row in (0..rows).map(|i| start + i * stride) {
+            changed |= self.raise_run(row, &src[row..row + len]);
+        }
         changed
     }
+
+    /// Whether [`Self::raise_rows`] would change a cell.
+    #[inline]
+    fn is_raised_by(
+        &self,
+        src: &[u16],
+        start: usize,
+        stride: usize,
+        rows: usize,
+        len: usize,
+    ) -> bool {
+        (0..rows)
+            .map(|i| start + i * stride)
+            .any(|row| newer_run(&src[row..row + len], &self.seen[row..row + len]))
+    }
+}
+
+/// A tile row's cells.
+const TILE_SIDE: usize = TILE as usize;
+
+/// Whether some element of `src` is above `dst`'s (equal lengths); a tile row at a time
+/// without an early exit, so that it compiles to vector compares.
+#[inline]
+fn newer_run(src: &[u16], dst: &[u16]) -> bool {
+    if let (Ok(s), Ok(d)) = (
+        <&[u16; TILE_SIDE]>::try_from(src),
+        <&[u16; TILE_SIDE]>::try_from(dst),
+    ) {
+        let mut newer = false;
+        for i in 0..TILE_SIDE {
+            newer |= s[i] > d[i];
+        }
+        return newer;
+    }
+    src.iter().zip(dst).any(|(s, d)| s > d)
+}
+
+/// Raises `rows` full tile rows of `dst` (the first at `start`, then every `stride`) to `src`
+/// at the same indices, lane by lane: whether a cell changed, and how much the sum of the
+/// cells' `step + 1 - 1` values (0 for never-observed cells) grew. Compiled for each SIMD
+/// instruction set and picked at run time.
+#[multiversion::multiversion(targets = "simd")]
+fn raise_tile_rows(
+    dst: &mut [u16],
+    src: &[u16],
+    start: usize,
+    stride: usize,
+    rows: usize,
+) -> (bool, u64) {
+    let (mut changed, mut grow) = (0u16, 0u32);
+    for row in (0..rows).map(|i| start + i * stride) {
+        let d: &mut [u16; TILE_SIDE] = (&mut dst[row..row + TILE_SIDE]).try_into().expect("a row");
+        let s: &[u16; TILE_SIDE] = src[row..row + TILE_SIDE].try_into().expect("a row");
+        for i in 0..TILE_SIDE {
+            let n = d[i].max(s[i]);
+            changed |= n ^ d[i];
+            // n >= d: (n - 1)+ - (d - 1)+ is n - d, less one where d = 0 < n.
+            grow += u32::from(n - d[i]) - u32::from(d[i] == 0 && n != 0);
+            d[i] = n;
+        }
+    }
+    (changed != 0, u64::from(grow))
 }
 
 /// How a grid is cut into tiles: tile `id = tx * tiles_y + ty` covers
@@ -359,36 +442,49 @@ impl SightingTable {
         t: u32,
         ages: u32,
         keep: impl Fn(u32) -> bool,
-        mut f: impl FnMut(Sighting),
+        f: impl FnMut(Sighting),
     ) {
-        let rows = ages.min(t + 1);
-        let mut r = (t % self.window) as usize;
-        for age in 0..rows {
-            let step = t - age;
-            if self.row_step[r] == step + 1
-                && self.row_version[r] > since
-                && keep(self.row_version[r])
-            {
-                let words = &self.occupied[r * self.words..(r + 1) * self.words];
-                for (w, &bits) in words.iter().enumerate() {
-                    let mut bits = bits;
-                    while bits != 0 {
-                        let id = w * 64 + bits.trailing_zeros() as usize;
-                        bits &= bits - 1;
-                        f(Sighting {
-                            id: id as u16,
-                            step,
-                            cell: self.cells[r * self.ids + id],
-                        });
-                    }
-                }
-            }
-            r = if r == 0 {
-                self.window as usize - 1
+        rows_of(|_| self, self.window, since, t, ages, keep, f);
+    }
+
+    /// [`Self::for_each_changed`] as the table stood before the merges of version `merged`:
+    /// a row that such a merge changed is read from `saved` ([`Self::record_saving`]).
+    #[inline]
+    pub fn for_each_changed_before(
+        &self,
+        saved: &SightingTable,
+        merged: u32,
+        since: u32,
+        t: u32,
+        f: impl FnMut(Sighting),
+    ) {
+        let pick = |r: usize| {
+            if self.row_version[r] == merged {
+                saved
             } else {
-                r - 1
-            };
+                self
+            }
+        };
+        rows_of(pick, self.window, since, t, self.window, |_| true, f);
+    }
+
+    /// [`Self::record`], first copying the row into `saved` if this is the first change of
+    /// version `version` to it (so that `saved` holds it as it stood before).
+    #[inline]
+    pub fn record_saving(&mut self, s: Sighting, version: u32, saved: &mut SightingTable) -> bool {
+        if self.covers(s) {
+            return false;
         }
+        let r = (s.step % self.window) as usize;
+        if self.row_version[r] != version {
+            saved.row_step[r] = self.row_step[r];
+            saved.row_version[r] = self.row_version[r];
+            let words = r * self.words..(r + 1) * self.words;
+            saved.occupied[words.clone()].copy_from_slice(&self.occupied[words]);
+            let cells = r * self.ids..(r + 1) * self.ids;
+            saved.cells[cells.clone()].copy_from_slice(&self.cells[cells]);
+        }
+        self.record(s, version)
     }
 
     /// The sightings still inside the window at step `t` (age `t - step < window`), newest
@@ -411,6 +507,46 @@ impl SightingTable {
     }
 }
 
+/// Calls `f` with every sighting of the live rows of age below `ages` at step `t` changed
+/// after `since` whose version `keep` accepts, newest step first, each row `r` read from
+/// the table `pick(r)` (a table, or its saved copy, of one shape with `window` rows).
+#[inline]
+fn rows_of<'a>(
+    pick: impl Fn(usize) -> &'a SightingTable,
+    window: u32,
+    since: u32,
+    t: u32,
+    ages: u32,
+    keep: impl Fn(u32) -> bool,
+    mut f: impl FnMut(Sighting),
+) {
+    let rows = ages.min(window).min(t + 1);
+    let mut r = (t % window) as usize;
+    for age in 0..rows {
+        let step = t - age;
+        let table = pick(r);
+        if table.row_step[r] == step + 1
+            && table.row_version[r] > since
+            && keep(table.row_version[r])
+        {
+            let words = &table.occupied[r * table.words..(r + 1) * table.words];
+            for (w, &bits) in words.iter().enumerate() {
+                let mut bits = bits;
+                while bits != 0 {
+                    let id = w * 64 + bits.trailing_zeros() as usize;
+                    bits &= bits - 1;
+                    f(Sighting {
+                        id: id as u16,
+                        step,
+                        cell: table.cells[r * table.ids + id],
+                    });
+                }
+            }
+        }
+        r = if r == 0 { window as usize - 1 } else { r - 1 };
+    }
+}
+
 /// Decayed value `max(0, 1 - age / period)` of a sighting (eqs. 14-15, 18-19), computed from
 /// integer steps so that it carries no float residue.
 #[inline]
@@ -429,6 +565,19 @@ pub struct Knowledge {
     layout: TileLayout,
     cells: StampGrid,
     tile_version: Vec<u32>,
+    uavs: SightingTable,
+    targets: SightingTable,
+}
+
+/// Of one UAV's [`Knowledge`], the tiles (version and stamps) and sighting rows as they
+/// stood before the merges of the current step, for those the step's merges changed: a tile
+/// or row is valid here exactly when its live version is this step's merge version
+/// ([`Knowledge::merge_peer`]). Nothing is cleared between steps.
+#[derive(Clone, Debug)]
+pub struct PreMerge {
+    tile_version: Vec<u32>,
+    /// Row-major like [`StampGrid::raw`]; only the saved tiles' cells are meaningful.
+    stamps: Vec<u16>,
     uavs: SightingTable,
     targets: SightingTable,
 }
@@ -932,6 +1081,69 @@ impl Knowledge {
         for &s in &d.target_sightings {
             self.targets.record(s, v);
         }
+    }
+
+    /// An empty [`PreMerge`] shaped for these maps.
+    pub fn pre_merge(&self) -> PreMerge {
+        PreMerge {
+            tile_version: vec![0; self.tile_version.len()],
+            stamps: vec![0; self.cells.seen.len()],
+            uavs: SightingTable::new(self.uavs.ids(), self.uavs.window()),
+            targets: SightingTable::new(self.targets.ids(), self.targets.window()),
+        }
+    }
+
+    /// Merges at step `t` a peer's maps at the same step as they stood before this step's
+    /// merges (`peer`, with the tiles and rows its merges changed read from `peer_saved`):
+    /// their tiles and sighting rows changed after version `since`, by element-wise max. A
+    /// tile or row of these maps, before the step's first change to it, is copied into
+    /// `saved`, so that peers merging from these maps later in the step read them as they
+    /// stood before. The in-process exchange of docs/model.md §3.5: it equals the full-map
+    /// merge, as the relay's deliveries do.
+    pub fn merge_peer(
+        &mut self,
+        saved: &mut PreMerge,
+        peer: &Knowledge,
+        peer_saved: &PreMerge,
+        since: u32,
+        t: u32,
+    ) {
+        let v = merge_version(t);
+        let w = self.cells.grid().width as usize;
+        for (id, &live) in peer.tile_version.iter().enumerate() {
+            let (version, src) = if live == v {
+                (peer_saved.tile_version[id], &peer_saved.stamps)
+            } else {
+                (live, &peer.cells.seen)
+            };
+            if version <= since {
+                continue;
+            }
+            let (x0, y0, nx, ny) = self.layout.extent(id);
+            let (x0, y0, nx, ny) = (x0 as usize, y0 as usize, nx as usize, ny as usize);
+            let first = x0 * w + y0;
+            if !self.cells.is_raised_by(src, first, w, nx, ny) {
+                continue;
+            }
+            if self.tile_version[id] != v {
+                saved.tile_version[id] = self.tile_version[id];
+                for row in (0..nx).map(|dx| first + dx * w) {
+                    saved.stamps[row..row + ny].copy_from_slice(&self.cells.seen[row..row + ny]);
+                }
+            }
+            self.cells.raise_rows(src, first, w, nx, ny);
+            self.tile_version[id] = v;
+        }
+        let (uavs, saved_uavs) = (&mut self.uavs, &mut saved.uavs);
+        peer.uavs
+            .for_each_changed_before(&peer_saved.uavs, v, since, t, |s| {
+                uavs.record_saving(s, v, saved_uavs);
+            });
+        let (targets, saved_targets) = (&mut self.targets, &mut saved.targets);
+        peer.targets
+            .for_each_changed_before(&peer_saved.targets, v, since, t, |s| {
+                targets.record_saving(s, v, saved_targets);
+            });
     }
 
     /// MU value at `cell` and step `t` as seen by UAV `own` (its own trail excluded).

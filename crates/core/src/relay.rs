@@ -1,7 +1,8 @@
-//! The radio, played by the world: it mirrors every UAV's maps, from what the UAV's sensing
-//! changed (its published deltas) and what it merged (the deliveries it acknowledged), and
-//! hands each receiver, from each in-range peer, the tiles and sightings of the peer that
-//! tell it something new.
+//! The radio of the distributed runtime, played by `world_node`: it mirrors every UAV's maps,
+//! from what the UAV's sensing changed (its published deltas) and what it merged (the
+//! deliveries it acknowledged), and hands each receiver, from each in-range peer, the tiles
+//! and sightings of the peer that tell it something new. (The in-process simulator has its
+//! peers' maps at hand and merges them directly: `Knowledge::merge_peer`.)
 //!
 //! A receiver's maps only grow, and each mirror is a lower bound of its UAV's maps (everything
 //! the UAV published or acknowledged, it holds). So a tile of the sender that the receiver has
@@ -174,13 +175,8 @@ impl Relay {
             });
         }
         check_delta(d, self.layout, self.uavs, self.targets, now)?;
-        self.accept_trusted(d);
-        Ok(())
-    }
-
-    /// [`Self::accept`] for a delta known to fit (an in-process agent's own output).
-    pub fn accept_trusted(&mut self, d: &MapDelta) {
         self.mirrors[d.from as usize].raise(d, d.version);
+        Ok(())
     }
 
     /// Starts this step's deliveries to `receiver`: call it once before them (the

@@ -1,14 +1,14 @@
-//! The in-process simulator: one [`World`], one [`Agent`] per UAV and a [`Relay`] wired
-//! together in the step order of docs/model.md §2, and a vectorized form that steps many
-//! episodes at once (rayon across episodes) into one observation buffer.
+//! The in-process simulator: one [`World`] and one [`Agent`] per UAV wired together in the
+//! step order of docs/model.md §2, their maps exchanged directly ([`Exchange`]), and a
+//! vectorized form that steps many episodes at once (rayon across episodes) into one
+//! observation buffer.
 
 use crate::agent::Agent;
 use crate::config::{ConfigError, MissionConfig, TrackingCredit};
-use crate::geometry::{Action, Cell, Footprint, Grid};
-use crate::maps::MapDelta;
+use crate::geometry::{Action, Cell, Footprint};
+use crate::maps::PreMerge;
 use crate::metrics::EpisodeMetrics;
 use crate::policy::{Policy, PolicyFactory};
-use crate::relay::Relay;
 use crate::reward::{self, RewardTerms};
 use crate::rng::episode_seed;
 use crate::sensing::Sensing;
@@ -22,10 +22,9 @@ pub struct Mission {
     config: Arc<MissionConfig>,
     world: World,
     agents: Vec<Agent>,
-    relay: Relay,
+    exchange: Exchange,
     order: Vec<usize>,
     sensing: Sensing,
-    delta: MapDelta,
     rewards: Vec<RewardTerms>,
     agent_beta: Vec<f64>,
     /// Per target, the UAVs near it at this step (empty with the paper's l_r1).
@@ -41,21 +40,15 @@ impl Mission {
         let config = Arc::new(config);
         let footprint = Arc::new(Footprint::of(&config));
         let m = config.uavs as usize;
-        let agents = (0..m)
+        let agents: Vec<Agent> = (0..m)
             .map(|i| Agent::new(config.clone(), footprint.clone(), i as u16))
             .collect();
         let mut mission = Self {
             world: World::new(config.clone(), footprint),
-            relay: Relay::new(
-                Grid::of(&config),
-                m,
-                config.targets as usize,
-                config.sighting_window(),
-            ),
+            exchange: Exchange::new(&agents),
             agents,
             order: (0..m).collect(),
             sensing: Sensing::default(),
-            delta: MapDelta::default(),
             rewards: vec![RewardTerms::default(); m],
             agent_beta: vec![0.0; m],
             watchers: Vec::new(),
@@ -94,11 +87,6 @@ impl Mission {
         &self.agents
     }
 
-    /// The relay.
-    pub fn relay(&self) -> &Relay {
-        &self.relay
-    }
-
     /// Whether all T steps have run.
     pub fn is_done(&self) -> bool {
         self.world.is_done()
@@ -109,29 +97,16 @@ impl Mission {
         &self.rewards
     }
 
-    /// docs/model.md §2 steps 4 (agents' side) and 5: every agent takes its sensing and
-    /// publishes; then every agent merges what the relay hands it from each in-range peer.
+    /// docs/model.md §2 steps 4 (agents' side) and 5: every agent takes its sensing; then
+    /// every agent merges, from each peer whose link holds, the peer's maps as they stood
+    /// before this step's merges.
     fn sense_and_merge(&mut self) {
         for &i in &self.order {
             self.world.sensing(i, &mut self.sensing);
             self.agents[i].sense(&self.sensing);
-            self.agents[i].publish(&mut self.delta);
-            // An agent's own delta fits by construction; deltas from a network go through
-            // the checked `Relay::accept`.
-            self.relay.accept_trusted(&self.delta);
         }
-        for &r in &self.order {
-            self.relay.start_receiver(r);
-            for &s in &self.order {
-                if self.world.link(r, s) {
-                    self.relay.deliver(r, s, &mut self.delta);
-                    // The relay checked the sender's delta when it accepted it.
-                    self.agents[r].merge_trusted(&self.delta);
-                }
-            }
-            self.relay.acknowledge(r);
-        }
-        self.relay.end_step(self.world.step());
+        self.exchange
+            .run(&mut self.agents, &self.order, &self.world);
     }
 
     /// Runs one step (docs/model.md §2, steps 2-7 for the given actions); rewards are then in
@@ -282,6 +257,62 @@ impl Mission {
             tracks,
             returns,
         })
+    }
+}
+
+/// The in-process map exchange (docs/model.md §3.5): the peers' maps are at hand, so a
+/// receiver merges from each peer directly what changed since its last merge from it, with no
+/// mirror and no delta. The distributed runtime exchanges deltas through the
+/// [`Relay`](crate::relay::Relay) instead; both equal the full-map merge.
+#[derive(Clone, Debug)]
+struct Exchange {
+    /// Per agent: its tiles and rows as they stood before this step's merges.
+    saved: Vec<PreMerge>,
+    /// `merged[receiver * M + sender]`: the sender's version the receiver last merged.
+    merged: Vec<u32>,
+    /// Per agent: its version after this step's sensing.
+    versions: Vec<u32>,
+}
+
+impl Exchange {
+    fn new(agents: &[Agent]) -> Self {
+        let m = agents.len();
+        Self {
+            saved: agents.iter().map(|a| a.knowledge().pre_merge()).collect(),
+            merged: vec![0; m * m],
+            versions: vec![0; m],
+        }
+    }
+
+    /// One step's merges, after every agent's sensing, over the links that hold.
+    fn run(&mut self, agents: &mut [Agent], order: &[usize], world: &World) {
+        let m = agents.len();
+        for (v, a) in self.versions.iter_mut().zip(agents.iter()) {
+            *v = a.knowledge().version();
+        }
+        for &r in order {
+            for &s in order {
+                if world.link(r, s) {
+                    let (receiver, peer) = pair(agents, r, s);
+                    let (saved, peer_saved) = pair(&mut self.saved, r, s);
+                    let k = r * m + s;
+                    receiver.merge_peer(saved, peer, peer_saved, self.merged[k]);
+                    self.merged[k] = self.merged[k].max(self.versions[s]);
+                }
+            }
+        }
+    }
+}
+
+/// Element `r` mutably and element `s` shared (`r != s`).
+fn pair<T>(items: &mut [T], r: usize, s: usize) -> (&mut T, &T) {
+    assert_ne!(r, s, "a UAV does not merge from itself");
+    if r < s {
+        let (head, tail) = items.split_at_mut(s);
+        (&mut head[r], &tail[0])
+    } else {
+        let (head, tail) = items.split_at_mut(r);
+        (&mut tail[0], &head[s])
     }
 }
 

@@ -1,10 +1,12 @@
 //! The simulator: hand-computed tiny missions, determinism, independence from the order in
-//! which UAVs are stepped, and equality of the relayed delta merge with the full-map merge.
+//! which UAVs are stepped, and equality of the in-process exchange and of the relayed delta
+//! merge with the full-map merge.
 
+use argus_core::relay::Relay;
 use argus_core::reward::RewardTerms;
 use argus_core::{
-    Action, Agent, AgentView, Footprint, MapDelta, Mission, MissionConfig, Policy, Rng, Sensing,
-    TargetMotion, TargetSim, TrackingCredit, World,
+    Action, Agent, AgentView, Footprint, Grid, MapDelta, Mission, MissionConfig, Policy, Rng,
+    Sensing, TargetMotion, TargetSim, TrackingCredit, World,
 };
 use rand::seq::IndexedRandom;
 use rand::SeedableRng;
@@ -154,83 +156,127 @@ fn stepping_uavs_in_another_order_changes_nothing() {
 }
 
 #[test]
-fn relayed_deltas_equal_the_full_map_merge() {
-    relayed_deltas_equal_the_full_map_merge_at(0.0);
+fn in_process_and_relayed_merges_equal_the_full_map_merge() {
+    merges_equal_the_full_map_merge_at(0.0);
 }
 
 #[test]
-fn over_a_lossy_radio_relayed_deltas_equal_the_full_map_merge_over_the_links_that_held() {
-    relayed_deltas_equal_the_full_map_merge_at(0.6);
+fn over_a_lossy_radio_both_merges_equal_the_full_map_merge_over_the_links_that_held() {
+    merges_equal_the_full_map_merge_at(0.6);
 }
 
-fn relayed_deltas_equal_the_full_map_merge_at(link_loss: f64) {
-    // Reference: every step each UAV takes the element-wise max with the full pre-merge maps
-    // of its neighbours whose link held (docs/model.md §2 step 5, §3.7), with no relay and no
-    // versions.
-    let cfg = MissionConfig {
-        link_loss,
-        ..small(11)
-    };
-    let mut mission = Mission::new(cfg.clone()).unwrap();
-    let cfg = Arc::new(cfg);
-    let fp = Arc::new(Footprint::of(&cfg));
-    let mut world = World::new(cfg.clone(), fp.clone());
-    let mut agents: Vec<Agent> = (0..4)
-        .map(|i| Agent::new(cfg.clone(), fp.clone(), i))
-        .collect();
-    let mut sensing = Sensing::default();
-    let mut delta = MapDelta::default();
-    let mut full_merge = |world: &World, agents: &mut Vec<Agent>| {
-        for (i, a) in agents.iter_mut().enumerate() {
-            world.sensing(i, &mut sensing);
-            a.sense(&sensing);
-        }
-        let snapshot = agents.clone();
-        for (r, a) in agents.iter_mut().enumerate() {
-            for (s, peer) in snapshot.iter().enumerate() {
-                if world.link(r, s) {
-                    peer.knowledge()
-                        .delta_since(s as u16, 0, world.step(), &mut delta);
-                    a.merge(&delta).unwrap();
+/// Each UAV's maps after every step, three ways: the simulator ([`Mission`], whose agents
+/// merge their peers' maps directly), agents whose deltas go through a [`Relay`] as in the
+/// distributed runtime (publish, accept, deliver, merge, acknowledge, end of step), and a
+/// reference where every step each UAV takes the element-wise max with the full pre-merge maps
+/// of its neighbours whose link held (docs/model.md §2 step 5, §3.7), with no relay and no
+/// versions. All three must hold the same maps, tile and row versions included.
+fn merges_equal_the_full_map_merge_at(link_loss: f64) {
+    let mut two_hop = 0;
+    for (seed, uavs, comm_range) in [(11, 4, 7.0), (12, 7, 9.0), (13, 6, 30.0)] {
+        let cfg = MissionConfig {
+            link_loss,
+            uavs,
+            comm_range,
+            ..small(seed)
+        };
+        let m = uavs as usize;
+        let mut mission = Mission::new(cfg.clone()).unwrap();
+        let cfg = Arc::new(cfg);
+        let fp = Arc::new(Footprint::of(&cfg));
+        let mut world = World::new(cfg.clone(), fp.clone());
+        let fresh = || -> Vec<Agent> {
+            (0..m as u16)
+                .map(|i| Agent::new(cfg.clone(), fp.clone(), i))
+                .collect()
+        };
+        let (mut reference, mut relayed) = (fresh(), fresh());
+        let mut relay = Relay::new(
+            Grid::of(&cfg),
+            m,
+            cfg.targets as usize,
+            cfg.sighting_window(),
+        );
+        let mut sensing = Sensing::default();
+        let mut delta = MapDelta::default();
+        let mut merge_all = |world: &World, reference: &mut Vec<Agent>, relayed: &mut [Agent]| {
+            let t = world.step();
+            for (i, (a, b)) in reference.iter_mut().zip(relayed.iter_mut()).enumerate() {
+                world.sensing(i, &mut sensing);
+                a.sense(&sensing);
+                b.sense(&sensing);
+                b.publish(&mut delta);
+                relay.accept(&delta, t).unwrap();
+            }
+            let snapshot = reference.clone();
+            for (r, a) in reference.iter_mut().enumerate() {
+                for (s, peer) in snapshot.iter().enumerate() {
+                    if world.link(r, s) {
+                        peer.knowledge().delta_since(s as u16, 0, t, &mut delta);
+                        a.merge(&delta).unwrap();
+                    }
                 }
             }
+            for (r, b) in relayed.iter_mut().enumerate() {
+                relay.start_receiver(r);
+                for s in 0..m {
+                    if world.link(r, s) {
+                        relay.deliver(r, s, &mut delta);
+                        b.merge(&delta).unwrap();
+                    }
+                }
+                relay.acknowledge(r);
+            }
+            relay.end_step(t);
+        };
+        merge_all(&world, &mut reference, &mut relayed);
+        let mut rng = Rng::seed_from_u64(seed);
+        let (mut links, mut lost) = (0, 0);
+        while !mission.is_done() {
+            let actions: Vec<Action> = (0..m)
+                .map(|_| *Action::all().collect::<Vec<_>>().choose(&mut rng).unwrap())
+                .collect();
+            mission.step(&actions);
+            world.advance(&actions);
+            merge_all(&world, &mut reference, &mut relayed);
+            let pairs = || (0..m).flat_map(|r| (0..m).map(move |s| (r, s)));
+            links += pairs().filter(|&(r, s)| world.link(r, s)).count();
+            lost += pairs()
+                .filter(|&(r, s)| world.in_range(r, s) && !world.link(r, s))
+                .count();
+            // A receiver whose peer also merged at this step, from a UAV the receiver has no
+            // link with: what the peer merged must not reach it before the next step.
+            two_hop += pairs()
+                .filter(|&(r, s)| {
+                    world.link(r, s)
+                        && (0..m).any(|q| q != r && world.link(s, q) && !world.link(r, q))
+                })
+                .count();
+            for ((a, b), c) in mission.agents().iter().zip(&reference).zip(&relayed) {
+                let t = world.step();
+                assert_eq!(
+                    a.knowledge(),
+                    b.knowledge(),
+                    "in-process, seed {seed} step {t}"
+                );
+                assert_eq!(
+                    c.knowledge(),
+                    b.knowledge(),
+                    "relayed, seed {seed} step {t}"
+                );
+            }
         }
-    };
-    full_merge(&world, &mut agents);
-    let mut rng = Rng::seed_from_u64(1);
-    let (mut links, mut lost) = (0, 0);
-    while !mission.is_done() {
-        let actions: Vec<Action> = (0..4)
-            .map(|_| *Action::all().collect::<Vec<_>>().choose(&mut rng).unwrap())
-            .collect();
-        mission.step(&actions);
-        world.advance(&actions);
-        full_merge(&world, &mut agents);
-        let pairs = || (0..4).flat_map(|r| (0..4).map(move |s| (r, s)));
-        links += pairs().filter(|&(r, s)| world.link(r, s)).count();
-        lost += pairs()
-            .filter(|&(r, s)| world.in_range(r, s) && !world.link(r, s))
-            .count();
-        for (a, b) in mission.agents().iter().zip(&agents) {
-            assert_eq!(
-                a.knowledge().cells(),
-                b.knowledge().cells(),
-                "MC at step {}",
-                world.step()
-            );
-            assert_eq!(a.knowledge().uavs(), b.knowledge().uavs());
-            assert_eq!(a.knowledge().targets(), b.knowledge().targets());
-        }
+        assert!(
+            links > 20,
+            "the scenario must exercise communication ({links} links)"
+        );
+        assert_eq!(
+            lost > 0,
+            link_loss > 0.0,
+            "{lost} links lost at {link_loss}"
+        );
     }
-    assert!(
-        links > 20,
-        "the scenario must exercise communication ({links} links)"
-    );
-    assert_eq!(
-        lost > 0,
-        link_loss > 0.0,
-        "{lost} links lost at {link_loss}"
-    );
+    assert!(two_hop > 0, "some merge must have a second hop to withhold");
 }
 
 #[test]
