@@ -93,14 +93,15 @@ impl StampGrid {
         let v = (t + 1) as u16;
         let w = self.grid.width as usize;
         for (x, lo, hi) in footprint.runs(self.grid, centre) {
-            let row = x as usize * w;
-            let run = &mut self.seen[row + lo as usize..row + hi as usize];
+            let (start, len) = (x as usize * w + lo as usize, (hi - lo) as usize);
             // Every stored stamp is at most t + 1 (nothing is known from the future), so the
             // max with `v` is `v` and the sum changes by `v - 1` less the old values.
-            debug_assert!(run.iter().all(|&s| s <= v), "a stamp from the future");
-            let old: u64 = run.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
-            run.fill(v);
-            self.step_sum += run.len() as u64 * u64::from(v - 1) - old;
+            debug_assert!(
+                self.seen[start..start + len].iter().all(|&s| s <= v),
+                "a stamp from the future"
+            );
+            let old = stamp_run(&mut self.seen, start, len, v);
+            self.step_sum += len as u64 * u64::from(v - 1) - old;
             touched(x, lo, hi);
         }
     }
@@ -172,6 +173,46 @@ impl StampGrid {
             .map(|i| start + i * stride)
             .any(|row| newer_run(&src[row..row + len], &self.seen[row..row + len]))
     }
+}
+
+/// Sets the `len` stamps from `start` on to `v` and returns the sum of their old
+/// `step + 1 - 1` values (0 for never-observed cells). A run of at most 16 cells with 16 cells
+/// of room is done as one 16-lane window (the lanes past the run keep their values), so that
+/// a FOV row is a few vector instructions; compiled for each SIMD instruction set and picked
+/// at run time.
+#[multiversion::multiversion(targets = "simd")]
+fn stamp_run(seen: &mut [u16], start: usize, len: usize, v: u16) -> u64 {
+    const LANES: usize = 16;
+    if len <= LANES && start + LANES <= seen.len() {
+        let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
+            .try_into()
+            .expect("16 lanes");
+        // Lane i is all ones when i < len: a table lookup, so that the loop stays branch-free.
+        const MASKS: [[u16; LANES]; LANES + 1] = {
+            let mut m = [[0u16; LANES]; LANES + 1];
+            let mut len = 0;
+            while len <= LANES {
+                let mut i = 0;
+                while i < len {
+                    m[len][i] = u16::MAX;
+                    i += 1;
+                }
+                len += 1;
+            }
+            m
+        };
+        let mask = &MASKS[len];
+        let mut old = 0u32;
+        for (s, &m) in window.iter_mut().zip(mask) {
+            old += u32::from(s.saturating_sub(1) & m);
+            *s = (v & m) | (*s & !m);
+        }
+        return u64::from(old);
+    }
+    let run = &mut seen[start..start + len];
+    let old = run.iter().map(|&s| u64::from(s.saturating_sub(1))).sum();
+    run.fill(v);
+    old
 }
 
 /// A tile row's cells.
@@ -1453,6 +1494,59 @@ impl ObsParams {
 mod tests {
     use super::*;
     use crate::config::FovShape;
+
+    /// The sum of `step + 1 - 1` over the grid, by its definition.
+    fn step_sum_of(g: &StampGrid) -> u64 {
+        g.seen.iter().map(|&s| u64::from(s.saturating_sub(1))).sum()
+    }
+
+    proptest::proptest! {
+        /// `stamp_run` and `raise_tile_rows` equal their scalar definitions, on runs at the
+        /// end of the buffer too, and the step sum they maintain is the grid's.
+        #[test]
+        fn the_stamp_kernels_equal_their_definitions(
+            cells in proptest::collection::vec(0u16..6, 8 * 24),
+            other in proptest::collection::vec(0u16..6, 8 * 24),
+            start in 0usize..8 * 24,
+            len in 0usize..20,
+            v in 6u16..9,
+            rows in 1usize..8,
+            extreme in proptest::prelude::any::<bool>(),
+        ) {
+            let lift = |s: u16| if extreme && s == 5 { u16::MAX - 1 } else { s };
+            let cells: Vec<u16> = cells.into_iter().map(lift).collect();
+            let other: Vec<u16> = other.into_iter().map(lift).collect();
+            let v = if extreme { u16::MAX } else { v };
+            let len = len.min(cells.len() - start);
+            let mut fast = cells.clone();
+            let old = stamp_run(&mut fast, start, len, v);
+            let mut slow = cells.clone();
+            slow[start..start + len].fill(v);
+            let want: u64 = cells[start..start + len]
+                .iter()
+                .map(|&s| u64::from(s.saturating_sub(1)))
+                .sum();
+            proptest::prop_assert_eq!(fast, slow);
+            proptest::prop_assert_eq!(old, want);
+
+            let grid = Grid { length: 8, width: 24 };
+            let mut g = StampGrid::new(grid);
+            g.seen.clone_from(&cells);
+            g.step_sum = step_sum_of(&g);
+            // Full tile rows from (x0, y0): `rows` rows of 8, 24 cells apart.
+            let first = (8 - rows) * 24 + start % 17;
+            let changed = g.raise_rows(&other, first, 24, rows, TILE_SIDE);
+            let mut want = cells.clone();
+            for row in (0..rows).map(|i| first + i * 24) {
+                for i in row..row + TILE_SIDE {
+                    want[i] = want[i].max(other[i]);
+                }
+            }
+            proptest::prop_assert_eq!(changed, want != cells);
+            proptest::prop_assert_eq!(&g.seen, &want);
+            proptest::prop_assert_eq!(g.step_sum, step_sum_of(&g));
+        }
+    }
 
     #[test]
     fn the_fov_masks_are_the_cells_a_scan_finds() {
