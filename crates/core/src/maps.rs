@@ -235,6 +235,19 @@ fn newer_run(src: &[u16], dst: &[u16]) -> bool {
     src.iter().zip(dst).any(|(s, d)| s > d)
 }
 
+/// Copies a tile row (equal lengths); a full one is one 16-byte move, not a call of memcpy.
+#[inline]
+fn copy_row(to: &mut [u16], from: &[u16]) {
+    if let (Ok(t), Ok(f)) = (
+        <&mut [u16; TILE_SIDE]>::try_from(&mut *to),
+        <&[u16; TILE_SIDE]>::try_from(from),
+    ) {
+        *t = *f;
+        return;
+    }
+    to.copy_from_slice(from);
+}
+
 /// Raises `rows` full tile rows of `dst` (the first at `start`, then every `stride`) to `src`
 /// at the same indices, lane by lane: whether a cell changed, and how much the sum of the
 /// cells' `step + 1 - 1` values (0 for never-observed cells) grew. Compiled for each SIMD
@@ -1169,7 +1182,10 @@ impl Knowledge {
             if self.tile_version[id] != v {
                 saved.tile_version[id] = self.tile_version[id];
                 for row in (0..nx).map(|dx| first + dx * w) {
-                    saved.stamps[row..row + ny].copy_from_slice(&self.cells.seen[row..row + ny]);
+                    copy_row(
+                        &mut saved.stamps[row..row + ny],
+                        &self.cells.seen[row..row + ny],
+                    );
                 }
             }
             self.cells.raise_rows(src, first, w, nx, ny);
