@@ -20,7 +20,10 @@ pub struct Targets {
     /// Speeds, cells per step, drawn once at reset.
     pub speed: Vec<f64>,
     /// Headings, radians (`random_heading`: the current heading; `random_waypoint`: unused).
-    pub heading: Vec<f64>,
+    heading: Vec<f64>,
+    /// `heading[k].sin_cos()`, kept with the heading: a heading changes only at a turn or a
+    /// reflection, so most steps need no sine and cosine.
+    direction: Vec<(f64, f64)>,
     /// Current waypoint (`random_waypoint` only).
     pub waypoint: Vec<(f64, f64)>,
 }
@@ -39,13 +42,16 @@ impl Targets {
             y: Vec::with_capacity(n),
             speed: Vec::with_capacity(n),
             heading: Vec::with_capacity(n),
+            direction: Vec::with_capacity(n),
             waypoint: Vec::with_capacity(n),
         };
         for _ in 0..n {
             t.x.push(rng.random::<f64>() * f64::from(grid.length));
             t.y.push(rng.random::<f64>() * f64::from(grid.width));
             t.speed.push(rng.random::<f64>() * cfg.target_speed_max);
-            t.heading.push(rng.random::<f64>() * TAU);
+            let heading = rng.random::<f64>() * TAU;
+            t.heading.push(heading);
+            t.direction.push(heading.sin_cos());
             let wp = match cfg.target_motion {
                 TargetMotion::RandomHeading => (0.0, 0.0),
                 TargetMotion::RandomWaypoint => t.draw_point(rng),
@@ -90,18 +96,28 @@ impl Targets {
         }
     }
 
+    /// The headings, radians (`random_heading` only).
+    pub fn heading(&self) -> &[f64] {
+        &self.heading
+    }
+
+    fn set_heading(&mut self, k: usize, heading: f64) {
+        self.heading[k] = heading;
+        self.direction[k] = heading.sin_cos();
+    }
+
     fn step_heading(&mut self, k: usize, rng: &mut Rng) {
         if rng.random::<f64>() < self.turn_probability {
-            self.heading[k] = rng.random::<f64>() * TAU;
+            self.set_heading(k, rng.random::<f64>() * TAU);
         }
-        let (s, c) = self.heading[k].sin_cos();
+        let (s, c) = self.direction[k];
         let (mut vx, mut vy) = (self.speed[k] * c, self.speed[k] * s);
         let x = reflect(self.x[k] + vx, f64::from(self.grid.length), &mut vx);
         let y = reflect(self.y[k] + vy, f64::from(self.grid.width), &mut vy);
         self.x[k] = x;
         self.y[k] = y;
         if (vx, vy) != (self.speed[k] * c, self.speed[k] * s) {
-            self.heading[k] = vy.atan2(vx).rem_euclid(TAU);
+            self.set_heading(k, vy.atan2(vx).rem_euclid(TAU));
         }
     }
 
