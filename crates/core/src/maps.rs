@@ -136,42 +136,61 @@ impl StampGrid {
         true
     }
 
-    /// Raises `rows` rows of `len` cells, the first at `start` and each `stride` cells after
-    /// the last, to `src` at the same indices; whether any cell changed.
+    /// Raises the cells of `tile` to `src` at the same indices; whether any changed.
     #[inline]
-    fn raise_rows(
-        &mut self,
-        src: &[u16],
-        start: usize,
-        stride: usize,
-        rows: usize,
-        len: usize,
-    ) -> bool {
-        if len == TILE_SIDE {
-            let (changed, grow) = raise_tile_rows(&mut self.seen, src, start, stride, rows);
+    fn raise_rows(&mut self, src: &[u16], tile: TileRows) -> bool {
+        if tile.len == TILE_SIDE {
+            let (changed, grow) =
+                raise_tile_rows(&mut self.seen, src, tile.start, tile.stride, tile.rows);
             self.step_sum += grow;
             return changed;
         }
         let mut changed = false;
-        for row in (0..rows).map(|i| start + i * stride) {
-            changed |= self.raise_run(row, &src[row..row + len]);
+        for row in tile.ranges() {
+            changed |= self.raise_run(row.start, &src[row]);
         }
         changed
     }
 
     /// Whether [`Self::raise_rows`] would change a cell.
     #[inline]
-    fn is_raised_by(
-        &self,
-        src: &[u16],
-        start: usize,
-        stride: usize,
-        rows: usize,
-        len: usize,
-    ) -> bool {
-        (0..rows)
-            .map(|i| start + i * stride)
-            .any(|row| newer_run(&src[row..row + len], &self.seen[row..row + len]))
+    fn is_raised_by(&self, src: &[u16], tile: TileRows) -> bool {
+        tile.ranges()
+            .any(|row| newer_run(&src[row.clone()], &self.seen[row]))
+    }
+}
+
+/// The on-grid rows of one tile in a row-major grid: `rows` runs of `len` cells, the first at
+/// `start` and each `stride` cells after the one before.
+#[derive(Clone, Copy, Debug)]
+struct TileRows {
+    start: usize,
+    stride: usize,
+    rows: usize,
+    len: usize,
+}
+
+impl TileRows {
+    /// Tile `id` of `layout`.
+    #[inline]
+    fn of(layout: TileLayout, id: usize) -> Self {
+        let (x0, y0, nx, ny) = layout.extent(id);
+        let stride = layout.grid.width as usize;
+        Self {
+            start: x0 as usize * stride + y0 as usize,
+            stride,
+            rows: nx as usize,
+            len: ny as usize,
+        }
+    }
+
+    /// The rows' index ranges.
+    #[inline]
+    fn ranges(self) -> impl Iterator<Item = std::ops::Range<usize>> {
+        (0..self.rows).map(move |i| {
+            let start = self.start + i * self.stride;
+            start..start + self.len
+        })
     }
 }
 
@@ -1163,7 +1182,6 @@ impl Knowledge {
         t: u32,
     ) {
         let v = merge_version(t);
-        let w = self.cells.grid().width as usize;
         for (id, &live) in peer.tile_version.iter().enumerate() {
             let (version, src) = if live == v {
                 (peer_saved.tile_version[id], &peer_saved.stamps)
@@ -1173,22 +1191,17 @@ impl Knowledge {
             if version <= since {
                 continue;
             }
-            let (x0, y0, nx, ny) = self.layout.extent(id);
-            let (x0, y0, nx, ny) = (x0 as usize, y0 as usize, nx as usize, ny as usize);
-            let first = x0 * w + y0;
-            if !self.cells.is_raised_by(src, first, w, nx, ny) {
+            let tile = TileRows::of(self.layout, id);
+            if !self.cells.is_raised_by(src, tile) {
                 continue;
             }
             if self.tile_version[id] != v {
                 saved.tile_version[id] = self.tile_version[id];
-                for row in (0..nx).map(|dx| first + dx * w) {
-                    copy_row(
-                        &mut saved.stamps[row..row + ny],
-                        &self.cells.seen[row..row + ny],
-                    );
+                for row in tile.ranges() {
+                    copy_row(&mut saved.stamps[row.clone()], &self.cells.seen[row]);
                 }
             }
-            self.cells.raise_rows(src, first, w, nx, ny);
+            self.cells.raise_rows(src, tile);
             self.tile_version[id] = v;
         }
         let (uavs, saved_uavs) = (&mut self.uavs, &mut saved.uavs);
@@ -1551,7 +1564,8 @@ mod tests {
             g.step_sum = step_sum_of(&g);
             // Full tile rows from (x0, y0): `rows` rows of 8, 24 cells apart.
             let first = (8 - rows) * 24 + start % 17;
-            let changed = g.raise_rows(&other, first, 24, rows, TILE_SIDE);
+            let tile = TileRows { start: first, stride: 24, rows, len: TILE_SIDE };
+            let changed = g.raise_rows(&other, tile);
             let mut want = cells.clone();
             for row in (0..rows).map(|i| first + i * 24) {
                 for i in row..row + TILE_SIDE {
