@@ -1,6 +1,6 @@
 //! The in-process simulator: one [`World`] and one [`Agent`] per UAV wired together in the
-//! step order of docs/model.md §2, their maps exchanged directly (`Knowledge::merge_peer`), and a
-//! vectorized form that steps many episodes at once (rayon across episodes) into one
+//! step order of docs/model.md §2, their maps exchanged directly (`Knowledge::merge_peer`),
+//! and a vectorized form that steps many episodes at once (rayon across episodes) into one
 //! observation buffer.
 
 use crate::agent::Agent;
