@@ -1,26 +1,73 @@
-//! A fixed workload for instruction-count profiling (`valgrind --tool=callgrind`): 16 episode
-//! slots at the defaults, one full episode of random actions with crops every step.
+//! A fixed workload for profiling: by default 16 episode slots at the defaults, one full
+//! episode of random actions with crops every step, for `valgrind --tool=callgrind` (the
+//! checksum of the last crops shows that a change kept them).
+//!
+//! `step_loop ENVS EPISODES [crops|scratch|none]` runs other slot counts and longer, on one
+//! thread, and prints agent-steps/s: `crops` writes every sample's crop into the batch buffer
+//! (as a trainer does), `scratch` writes each mission's crops into one small buffer reused by
+//! every mission (the crops' work without the batch buffer's cache traffic), `none` only
+//! steps. The differences split a step's time between the simulator, the crop and the batch
+//! buffer (BENCHMARKS.md).
 use argus_core::{Action, MissionConfig, VecMission};
 use rand::{Rng, SeedableRng};
+use std::time::Instant;
 
 fn main() {
-    let envs = 16;
-    let mut sim = VecMission::new(MissionConfig::default(), envs).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let n = sim.agents();
-    let mut obs = vec![0.0; n * sim.obs_len()];
-    let mut rewards = vec![0.0; n];
-    let mut actions = vec![Action::STAY; n];
-    while !sim.is_done() {
-        for a in &mut actions {
-            *a = Action::from_index(rng.random_range(0..9)).unwrap();
-        }
-        sim.step(&actions, &mut rewards);
-        sim.observe(&mut obs);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let count = |i: usize, name: &str, default: usize| match args.get(i) {
+        None => default,
+        Some(a) => a.parse().ok().filter(|&n| n > 0).unwrap_or_else(|| {
+            eprintln!("{name} must be a whole number of at least 1, not {a:?}");
+            std::process::exit(2)
+        }),
+    };
+    let envs = count(0, "ENVS", 16);
+    let episodes = count(1, "EPISODES", 1);
+    let mode = args.get(2).map_or("crops", String::as_str);
+    if !["crops", "scratch", "none"].contains(&mode) {
+        eprintln!("the mode must be crops, scratch or none, not {mode:?}");
+        std::process::exit(2);
     }
-    println!(
-        "{} agent-steps, checksum {}",
-        n * 200,
-        obs.iter().sum::<f32>()
-    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    pool.install(|| {
+        let mut sim = VecMission::new(MissionConfig::default(), envs).unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let n = sim.agents();
+        let per_mission = sim.obs_len() * sim.config().uavs as usize;
+        let mut obs = vec![0.0; n * sim.obs_len()];
+        let mut scratch = vec![0.0; per_mission];
+        let mut rewards = vec![0.0; n];
+        let mut actions = vec![Action::STAY; n];
+        let start = Instant::now();
+        for episode in 0..episodes {
+            if episode > 0 {
+                sim.reset();
+            }
+            while !sim.is_done() {
+                for a in &mut actions {
+                    *a = Action::from_index(rng.random_range(0..9)).unwrap();
+                }
+                sim.step(&actions, &mut rewards);
+                match mode {
+                    "crops" => sim.observe(&mut obs),
+                    "scratch" => {
+                        for m in sim.missions() {
+                            m.observe(&mut scratch);
+                        }
+                    }
+                    _ => {}
+                }
+                std::hint::black_box((&obs, &scratch));
+            }
+        }
+        let steps = n * sim.config().steps as usize * episodes;
+        println!(
+            "{steps} agent-steps ({envs} slots, {mode}), {:.0} agent-steps/s, checksum {}",
+            steps as f64 / start.elapsed().as_secs_f64(),
+            obs.iter().sum::<f32>()
+        );
+    });
 }
