@@ -293,26 +293,19 @@ impl Exchange {
         for &r in order {
             for &s in order {
                 if world.link(r, s) {
-                    let (receiver, peer) = pair(agents, r, s);
-                    let (saved, peer_saved) = pair(&mut self.saved, r, s);
+                    let [receiver, peer] = agents
+                        .get_disjoint_mut([r, s])
+                        .expect("a UAV does not merge from itself");
+                    let [saved, peer_saved] = self
+                        .saved
+                        .get_disjoint_mut([r, s])
+                        .expect("a UAV does not merge from itself");
                     let k = r * m + s;
                     receiver.merge_peer(saved, peer, peer_saved, self.merged[k]);
                     self.merged[k] = self.merged[k].max(self.versions[s]);
                 }
             }
         }
-    }
-}
-
-/// Element `r` mutably and element `s` shared (`r != s`).
-fn pair<T>(items: &mut [T], r: usize, s: usize) -> (&mut T, &T) {
-    assert_ne!(r, s, "a UAV does not merge from itself");
-    if r < s {
-        let (head, tail) = items.split_at_mut(s);
-        (&mut head[r], &tail[0])
-    } else {
-        let (head, tail) = items.split_at_mut(r);
-        (&mut tail[0], &head[s])
     }
 }
 
