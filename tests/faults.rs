@@ -108,24 +108,39 @@ fn real_time_a_killed_uav_costs_the_others_nothing() {
     assert_same_run(&r, &reference.tracks, &reference.metrics);
 }
 
-/// On a host that steals the CPUs (every node in one cgroup that may run 25 ms of each
+/// On a host that steals the CPUs (every node in one cgroup that may run a few ms of each
 /// 100 ms), UAVs miss phases, answer late and take a later step's sensing before an inbox;
 /// the world records it all, and the run equals the replay of its misses.
+///
+/// Whether a quota starves the nodes depends on how fast the host runs them: 25% cost the
+/// UAVs nothing on a clean-clone CI machine, 10% cost them hundreds of phases here. So the
+/// quota halves until the run has misses, and the test fails if even the smallest has none.
 #[test]
 fn real_time_on_a_starved_host_equals_the_replay_of_its_misses() {
-    let (out, dir) = run(
-        "rt-starved",
-        &["--cpu-quota", "25"],
-        &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
-    );
-    let r = assert_completed(&out, &dir);
-    assert!(
-        r.misses.len() >= 10,
-        "the quota must cost the UAVs some phases: {:?}",
-        r.counters
-    );
-    let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
-    assert_same_run(&r, &reference.tracks, &reference.metrics);
+    const QUOTAS: [u32; 3] = [10, 5, 2];
+    for quota in QUOTAS {
+        let (out, dir) = run(
+            &format!("rt-starved-{quota}"),
+            &["--cpu-quota", &quota.to_string()],
+            &["--seed", "7", "--rate-hz", "20", "--set", "steps=150"],
+        );
+        let r = assert_completed(&out, &dir);
+        if r.misses.len() < 10 && quota != QUOTAS[QUOTAS.len() - 1] {
+            eprintln!(
+                "a {quota}% quota cost {} phases; trying less",
+                r.misses.len()
+            );
+            continue;
+        }
+        assert!(
+            r.misses.len() >= 10,
+            "even a {quota}% quota must cost the UAVs some phases: {:?}",
+            r.counters
+        );
+        let reference = replay(&r.config, &PolicySpec::Pamts, &r.misses).unwrap();
+        assert_same_run(&r, &reference.tracks, &reference.metrics);
+        return;
+    }
 }
 
 #[test]
