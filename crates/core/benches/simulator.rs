@@ -24,7 +24,8 @@ trait Bench {
     fn step(&mut self);
 }
 
-/// The real simulator ([`VecMission`]) driven as a trainer would drive it.
+/// The real simulator ([`VecMission`]) driven as the trainer drives it: each mission's
+/// crops are written right after its step ([`VecMission::step_observe`]).
 struct Fast {
     vm: VecMission,
     rng: ChaCha8Rng,
@@ -58,75 +59,12 @@ impl Bench for Fast {
         for a in &mut self.actions {
             *a = Action::from_index(self.rng.random_range(0..Action::COUNT)).expect("in 0..9");
         }
-        self.vm.step(&self.actions, &mut self.rewards);
+        self.vm
+            .step_observe(&self.actions, &mut self.rewards, &mut self.obs);
+        black_box(&self.obs);
         if self.vm.is_done() {
             black_box(self.vm.reset());
         }
-        self.vm.observe(&mut self.obs);
-        black_box(&self.obs);
-    }
-}
-
-/// The same episodes as [`Fast`] without [`VecMission`]: each mission is stepped and then
-/// cropped right away, while its maps are still in cache (an experiment for the lead: the
-/// vectorized API walks all missions twice per step, once to step and once to crop).
-struct Fused {
-    missions: Vec<Mission>,
-    next_seed: u64,
-    rng: ChaCha8Rng,
-    actions: Vec<Action>,
-    obs: Vec<f32>,
-}
-
-impl Fused {
-    fn new(envs: usize) -> Self {
-        let cfg = MissionConfig::default();
-        let b = envs * cfg.uavs as usize;
-        let n = 4 * (cfg.crop * cfg.crop) as usize;
-        Self {
-            missions: (0..envs as u64).map(mission_with_seed).collect(),
-            next_seed: envs as u64,
-            rng: ChaCha8Rng::seed_from_u64(7),
-            actions: vec![Action::STAY; b],
-            obs: vec![0.0; b * n],
-        }
-    }
-}
-
-fn mission_with_seed(seed: u64) -> Mission {
-    Mission::new(MissionConfig {
-        seed,
-        ..MissionConfig::default()
-    })
-    .expect("defaults are valid")
-}
-
-impl Bench for Fused {
-    fn agents(&self) -> usize {
-        self.actions.len()
-    }
-
-    fn step(&mut self) {
-        for a in &mut self.actions {
-            *a = Action::from_index(self.rng.random_range(0..Action::COUNT)).expect("in 0..9");
-        }
-        let m = self.actions.len() / self.missions.len();
-        let per = self.obs.len() / self.missions.len();
-        for ((mission, a), o) in self
-            .missions
-            .iter_mut()
-            .zip(self.actions.chunks_exact(m))
-            .zip(self.obs.chunks_exact_mut(per))
-        {
-            mission.step(a);
-            black_box(mission.rewards());
-            if mission.is_done() {
-                *mission = mission_with_seed(self.next_seed);
-                self.next_seed += 1;
-            }
-            mission.observe(o);
-        }
-        black_box(&self.obs);
     }
 }
 
@@ -471,10 +409,6 @@ fn throughput(c: &mut Criterion) {
     });
     group.bench_function("vec_mission_observe_only/1_thread", |b| {
         b.iter(|| pool.install(|| fast.vm.observe(black_box(&mut fast.obs))))
-    });
-    let mut fused = Fused::new(ENVS);
-    group.bench_function("missions_fused_step_observe/1_thread", |b| {
-        b.iter(|| fused.step())
     });
     group.finish();
 }

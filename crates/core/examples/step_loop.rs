@@ -2,12 +2,13 @@
 //! episode of random actions with crops every step, for `valgrind --tool=callgrind` (the
 //! checksum of the last crops shows that a change kept them).
 //!
-//! `step_loop ENVS EPISODES [crops|scratch|none]` runs other slot counts and longer, on one
-//! thread, and prints agent-steps/s: `crops` writes every sample's crop into the batch buffer
-//! (as a trainer does), `scratch` writes each mission's crops into one small buffer reused by
-//! every mission (the crops' work without the batch buffer's cache traffic), `none` only
-//! steps. The differences split a step's time between the simulator, the crop and the batch
-//! buffer (BENCHMARKS.md).
+//! `step_loop ENVS EPISODES [crops|fused|scratch|none]` runs other slot counts and longer, on
+//! one thread, and prints agent-steps/s: `crops` writes every sample's crop into the batch
+//! buffer once every mission has stepped, `fused` right after each mission's step
+//! (`VecMission::step_observe`, as the trainer does), `scratch` writes each mission's crops
+//! into one small buffer reused by every mission (the crops' work without the batch buffer's
+//! cache traffic), `none` only steps. The differences split a step's time between the
+//! simulator, the crop and the batch buffer (BENCHMARKS.md).
 use argus_core::{Action, MissionConfig, VecMission};
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
@@ -24,8 +25,8 @@ fn main() {
     let envs = count(0, "ENVS", 16);
     let episodes = count(1, "EPISODES", 1);
     let mode = args.get(2).map_or("crops", String::as_str);
-    if !["crops", "scratch", "none"].contains(&mode) {
-        eprintln!("the mode must be crops, scratch or none, not {mode:?}");
+    if !["crops", "fused", "scratch", "none"].contains(&mode) {
+        eprintln!("the mode must be crops, fused, scratch or none, not {mode:?}");
         std::process::exit(2);
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -50,15 +51,19 @@ fn main() {
                 for a in &mut actions {
                     *a = Action::from_index(rng.random_range(0..9)).unwrap();
                 }
-                sim.step(&actions, &mut rewards);
                 match mode {
-                    "crops" => sim.observe(&mut obs),
+                    "fused" => sim.step_observe(&actions, &mut rewards, &mut obs),
+                    "crops" => {
+                        sim.step(&actions, &mut rewards);
+                        sim.observe(&mut obs);
+                    }
                     "scratch" => {
+                        sim.step(&actions, &mut rewards);
                         for m in sim.missions() {
                             m.observe(&mut scratch);
                         }
                     }
-                    _ => {}
+                    _ => sim.step(&actions, &mut rewards),
                 }
                 std::hint::black_box((&obs, &scratch));
             }

@@ -4,7 +4,7 @@
 //! observation buffer.
 
 use crate::agent::Agent;
-use crate::config::{ConfigError, MissionConfig, TrackingCredit};
+use crate::config::{ConfigError, MissionConfig, RewardWeights, TrackingCredit};
 use crate::geometry::{Action, Cell, Footprint};
 use crate::maps::PreMerge;
 use crate::metrics::EpisodeMetrics;
@@ -428,11 +428,24 @@ impl VecMission {
             .par_iter_mut()
             .zip(actions.par_chunks(m))
             .zip(rewards.par_chunks_mut(m))
-            .for_each(|((mission, a), r)| {
-                mission.step(a);
-                for (r, terms) in r.iter_mut().zip(mission.rewards()) {
-                    *r = terms.total(&w) as f32;
-                }
+            .for_each(|((mission, a), r)| step_one(mission, a, r, &w));
+    }
+
+    /// [`Self::step`], then [`Self::observe`] into `out`, mission by mission: each mission's
+    /// crops are written right after its step, while its maps are still in cache. The same
+    /// rewards and observations as the two calls.
+    pub fn step_observe(&mut self, actions: &[Action], rewards: &mut [f32], out: &mut [f32]) {
+        let m = self.config.uavs as usize;
+        let n = self.obs_len() * m;
+        let w = self.config.reward;
+        self.missions
+            .par_iter_mut()
+            .zip(actions.par_chunks(m))
+            .zip(rewards.par_chunks_mut(m))
+            .zip(out.par_chunks_mut(n))
+            .for_each(|(((mission, a), r), o)| {
+                step_one(mission, a, r, &w);
+                mission.observe(o);
             });
     }
 
@@ -479,5 +492,18 @@ impl VecMission {
             self.missions[i] = self.next_mission().expect("config was validated");
         }
         finished
+    }
+}
+
+/// Steps `mission` with `actions` and writes each UAV's total reward under `weights`.
+fn step_one(
+    mission: &mut Mission,
+    actions: &[Action],
+    rewards: &mut [f32],
+    weights: &RewardWeights,
+) {
+    mission.step(actions);
+    for (r, terms) in rewards.iter_mut().zip(mission.rewards()) {
+        *r = terms.total(weights) as f32;
     }
 }

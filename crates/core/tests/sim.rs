@@ -575,3 +575,36 @@ fn an_episodes_returns_are_its_rewards_summed_over_the_steps_per_uav() {
     }
     assert!(run.returns.local_exploration != 0.0 && run.returns.history_tracking > 0.0);
 }
+
+#[test]
+fn a_fused_step_and_crop_equals_a_step_then_the_crops() {
+    // Three slots over two episodes each: `step_observe` gives the rewards and observations
+    // of `step` followed by `observe`, bit for bit, resets included.
+    let cfg = small(5);
+    let mut apart = argus_core::VecMission::new(cfg.clone(), 3).unwrap();
+    let mut fused = argus_core::VecMission::new(cfg, 3).unwrap();
+    let (b, n) = (apart.agents(), apart.obs_len());
+    let mut rng = Rng::seed_from_u64(9);
+    let (mut r1, mut r2) = (vec![0.0; b], vec![0.0; b]);
+    let (mut o1, mut o2) = (vec![0.0; b * n], vec![f32::NAN; b * n]);
+    let mut steps = 0;
+    for _ in 0..2 {
+        while !apart.is_done() {
+            let actions: Vec<Action> = (0..b)
+                .map(|_| Action::from_index(rand::Rng::random_range(&mut rng, 0..9)).unwrap())
+                .collect();
+            apart.step(&actions, &mut r1);
+            apart.observe(&mut o1);
+            fused.step_observe(&actions, &mut r2, &mut o2);
+            assert_eq!(r1, r2, "rewards at step {steps}");
+            assert!(
+                o1.iter().zip(&o2).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "observations at step {steps}"
+            );
+            steps += 1;
+        }
+        assert!(fused.is_done());
+        assert_eq!(apart.reset(), fused.reset());
+    }
+    assert!(steps > 2 && r1.iter().any(|&r| r != 0.0));
+}

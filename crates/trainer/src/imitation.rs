@@ -198,8 +198,8 @@ fn collect(
     let mut labels = vec![Action::STAY; b];
     let mut played = vec![Action::STAY; b];
     let mut agreed = 0usize;
+    buf.observe(sim, 0, b);
     for t in 0..steps {
-        buf.observe(sim, t, b);
         let obs = &buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
         sim.act_with(teachers, &mut labels);
         trainer.policy.forward(obs, b, &mut ws);
@@ -215,9 +215,8 @@ fn collect(
             };
             buf.actions.push(labels[i].index() as u8);
         }
-        sim.step(&played, &mut buf.rewards[t * b..(t + 1) * b]);
+        buf.step(sim, &played, t, b);
     }
-    buf.observe(sim, steps, b);
     buf.evaluate(&trainer.value, b, &trainer.ppo, &mut ws);
     agreed as f64 / (steps * b).max(1) as f64
 }

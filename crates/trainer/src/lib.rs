@@ -376,6 +376,18 @@ impl Rollout {
         sim.observe(&mut self.obs[at]);
     }
 
+    /// Steps `sim` with `actions`, writing step `t`'s rewards and the observations of step
+    /// `t + 1` (each mission's crops right after its step; with the team views when the
+    /// buffer was started for the team critic).
+    fn step(&mut self, sim: &mut VecMission, actions: &[Action], t: usize, b: usize) {
+        let next = (t + 1) * b * IN_LEN..(t + 2) * b * IN_LEN;
+        let rewards = &mut self.rewards[t * b..(t + 1) * b];
+        sim.step_observe(actions, rewards, &mut self.obs[next.clone()]);
+        if !self.team.is_empty() {
+            sim.observe_team(&mut self.team[next]);
+        }
+    }
+
     /// What the value net reads: the team views, or the observations.
     fn value_inputs(&self) -> &[f32] {
         if self.team.is_empty() {
@@ -554,8 +566,8 @@ impl Trainer {
         let mut ws = Workspace::default();
         let mut probs = vec![0.0; b * ACTIONS];
         let mut actions = vec![Action::STAY; b];
+        buf.observe(&self.sim, 0, b);
         for t in 0..steps {
-            buf.observe(&self.sim, t, b);
             if !teachers.is_empty() {
                 self.sim.act_with(&mut teachers, &mut labels);
                 buf.labels.extend(labels.iter().map(|a| a.index() as u8));
@@ -569,10 +581,8 @@ impl Trainer {
                 buf.actions.push(a as u8);
                 buf.logp.push(p[a].max(f32::MIN_POSITIVE).ln());
             }
-            self.sim
-                .step(&actions, &mut buf.rewards[t * b..(t + 1) * b]);
+            buf.step(&mut self.sim, &actions, t, b);
         }
-        buf.observe(&self.sim, steps, b);
         buf.evaluate(&self.value, b, &self.ppo, &mut ws);
         if self.ppo.normalize_advantages {
             let n = buf.advantages.len() as f32;
