@@ -60,6 +60,10 @@ pub struct TrainArgs {
     /// Normalise advantages per update.
     #[arg(long)]
     pub normalize_advantages: bool,
+    /// Train the value net on targets standardised by their running statistics
+    /// (an extension; docs/model.md §8).
+    #[arg(long)]
+    pub value_norm: bool,
     /// Factor applied to rewards before computing returns.
     #[arg(long, default_value_t = 1.0)]
     pub reward_scale: f64,
@@ -236,6 +240,7 @@ fn ppo_config(a: &TrainArgs, init: Option<Widths>) -> PpoConfig {
         epochs_value: a.epochs_value,
         entropy: a.entropy,
         normalize_advantages: a.normalize_advantages,
+        value_norm: a.value_norm,
         reward_scale: a.reward_scale,
         seed: a.train_seed,
         teacher: a.kickstart.map(|t| t.name().to_owned()),

@@ -2,7 +2,7 @@
 //! state (configs, episode count, Adam steps, the trainer's random stream) as JSON metadata in
 //! the same file. Resuming from one continues exactly as if the run had not stopped.
 
-use crate::{PpoConfig, TrainError, Trainer, Varied};
+use crate::{PpoConfig, ReturnStats, TrainError, Trainer, Varied};
 use argus_core::MissionConfig;
 use argus_nn::{tensor_shapes, Net, Widths, ACTIONS};
 use rand_chacha::ChaCha8Rng;
@@ -23,6 +23,9 @@ struct State {
     policy_adam_steps: u32,
     value_adam_steps: u32,
     rng: ChaCha8Rng,
+    /// The value targets' statistics (absent in checkpoints from before value normalisation).
+    #[serde(default)]
+    value_stats: ReturnStats,
 }
 
 const STATE_KEY: &str = "argus_trainer_state";
@@ -103,6 +106,7 @@ impl Trainer {
             policy_adam_steps: self.policy_opt.t,
             value_adam_steps: self.value_opt.t,
             rng: self.rng.clone(),
+            value_stats: self.value_stats,
         };
         let meta = HashMap::from([(
             STATE_KEY.to_owned(),
@@ -143,6 +147,7 @@ impl Trainer {
             state.value_adam_steps,
         );
         t.rng = state.rng;
+        t.value_stats = state.value_stats;
         t.episodes_done = state.episodes_done;
         // Episode k of the run uses mission seed `seed + k`, and the update's draw.
         t.sim = t.episodes_sim(state.episodes_done);
@@ -168,10 +173,28 @@ impl Trainer {
                 ),
             ));
         }
+        if state.ppo.value_norm != self.ppo.value_norm {
+            let name = |on: bool| if on { "standardised" } else { "raw" };
+            return Err(err(
+                path,
+                format!(
+                    "its value net was trained on {} targets, this run's on {}: {} --value-norm, \
+                     or start from the policy alone (its .onnx export)",
+                    name(state.ppo.value_norm),
+                    name(self.ppo.value_norm),
+                    if state.ppo.value_norm {
+                        "pass"
+                    } else {
+                        "leave out"
+                    }
+                ),
+            ));
+        }
         self.same_widths(state.ppo.widths, path)?;
         let widths = self.ppo.widths;
         self.policy = read_net(&st, "policy", (widths, ACTIONS), path)?;
         self.value = read_net(&st, "value", (widths, 1), path)?;
+        self.value_stats = state.value_stats;
         Ok(())
     }
 

@@ -217,7 +217,8 @@ fn collect(
         }
         buf.step(sim, &played, t, b);
     }
-    buf.evaluate(&trainer.value, b, &trainer.ppo, &mut ws);
+    let norm = trainer.ppo.value_norm.then_some(&mut trainer.value_stats);
+    buf.evaluate(&trainer.value, b, &trainer.ppo, norm, &mut ws);
     agreed as f64 / (steps * b).max(1) as f64
 }
 

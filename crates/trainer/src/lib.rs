@@ -10,10 +10,12 @@ pub mod checkpoint;
 pub mod imitation;
 pub mod net_policy;
 pub mod scenarios;
+pub mod value_norm;
 
 pub use imitation::{Imitation, ImitationConfig, ImitationStats};
 pub use net_policy::NetPolicyFactory;
 pub use scenarios::{Varied, VariedError};
+pub use value_norm::ReturnStats;
 
 use argus_core::{
     Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
@@ -77,6 +79,9 @@ pub struct PpoConfig {
     /// could be set).
     #[serde(default)]
     pub widths: Widths,
+    /// Train the value net on standardised targets ([`ReturnStats`]; off in the paper).
+    #[serde(default)]
+    pub value_norm: bool,
 }
 
 /// The value net's input (docs/model.md §8). The policy always sees the UAV's own
@@ -140,6 +145,7 @@ impl Default for PpoConfig {
             teacher_episodes: 0,
             critic: Critic::Own,
             widths: Widths::PAPER,
+            value_norm: false,
         }
     }
 }
@@ -327,6 +333,8 @@ pub struct Trainer {
     policy_opt: Adam,
     value_opt: Adam,
     rng: ChaCha8Rng,
+    /// The value targets' running statistics (used under [`PpoConfig::value_norm`]).
+    value_stats: ReturnStats,
     sim: VecMission,
     episodes_done: u64,
     buf: Rollout,
@@ -398,8 +406,17 @@ impl Rollout {
     }
 
     /// Once o_0..o_T and the rewards of `b` slots are in: V(o_t) for t = 0..=T (in chunks, to
-    /// bound the workspace), then the advantages and value targets by [`gae`].
-    fn evaluate(&mut self, value: &Net, b: usize, ppo: &PpoConfig, ws: &mut Workspace) {
+    /// bound the workspace), then the advantages and value targets by [`gae`]. With `norm`,
+    /// the value net's outputs are mapped back to returns first, and the targets are folded
+    /// into the statistics and standardised by them.
+    fn evaluate(
+        &mut self,
+        value: &Net,
+        b: usize,
+        ppo: &PpoConfig,
+        norm: Option<&mut ReturnStats>,
+        ws: &mut Workspace,
+    ) {
         let steps = self.rewards.len() / b;
         let mut values = std::mem::take(&mut self.values);
         values.resize((steps + 1) * b, 0.0);
@@ -411,6 +428,9 @@ impl Rollout {
             value.forward(o, v.len(), ws);
             v.copy_from_slice(ws.output());
         }
+        if let Some(stats) = &norm {
+            stats.denormalise(&mut values);
+        }
         self.values = values;
         gae(
             &self.rewards,
@@ -420,6 +440,10 @@ impl Rollout {
             &mut self.advantages,
             &mut self.returns,
         );
+        if let Some(stats) = norm {
+            stats.update(&self.returns);
+            stats.normalise(&mut self.returns);
+        }
     }
 }
 
@@ -472,6 +496,7 @@ impl Trainer {
             policy,
             value,
             rng,
+            value_stats: ReturnStats::default(),
             sim,
             episodes_done: 0,
             buf: Rollout::default(),
@@ -483,6 +508,11 @@ impl Trainer {
     /// before the first update while [`PpoConfig::teacher_weight_at`] is above 0.
     pub fn set_teacher(&mut self, teacher: Box<dyn PolicyFactory + Send>) {
         self.teacher = Some(teacher);
+    }
+
+    /// The value targets' running statistics (the default unless [`PpoConfig::value_norm`]).
+    pub fn value_stats(&self) -> ReturnStats {
+        self.value_stats
     }
 
     /// Episodes trained so far.
@@ -583,7 +613,8 @@ impl Trainer {
             }
             buf.step(&mut self.sim, &actions, t, b);
         }
-        buf.evaluate(&self.value, b, &self.ppo, &mut ws);
+        let norm = self.ppo.value_norm.then_some(&mut self.value_stats);
+        buf.evaluate(&self.value, b, &self.ppo, norm, &mut ws);
         if self.ppo.normalize_advantages {
             let n = buf.advantages.len() as f32;
             let mean = buf.advantages.iter().sum::<f32>() / n;
