@@ -17,8 +17,8 @@ pub struct AverageArgs {
     #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
     pub checkpoints: Vec<PathBuf>,
     /// The averaged checkpoint written. It carries the last checkpoint's episode count,
-    /// optimiser state and random stream, so `--resume` from it goes on from there with the
-    /// averaged weights.
+    /// optimiser state, random stream and value-target statistics (`--value-norm`), so
+    /// `--resume` from it goes on from there with the averaged weights.
     #[arg(long)]
     pub out: PathBuf,
     /// Overwrite OUT if it exists.
