@@ -472,6 +472,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if args.resume && args.critic.is_some() {
         bail!("--critic comes from the checkpoint when resuming; leave it out");
     }
+    if args.resume && args.value_norm {
+        bail!("--value-norm comes from the checkpoint when resuming; leave it out");
+    }
     if args.resume && (args.conv_channels.is_some() || args.hidden.is_some()) {
         bail!(
             "--conv-channels and --hidden come from the checkpoint when resuming; leave them out"

@@ -753,6 +753,10 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
         "--episodes 1 --force --critic team --init {}",
         saved.display()
     );
+    let other_value_norm = format!(
+        "--episodes 1 --force --value-norm --init {}",
+        saved.display()
+    );
     for (extra, needle) in [
         (resumed.as_str(), "leave out --resume"),
         (inside.as_str(), "outside --out"),
@@ -774,12 +778,17 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
             "--critic comes from the checkpoint",
         ),
         (other_critic.as_str(), "pass --critic own"),
+        (
+            "--episodes 6 --resume --value-norm",
+            "--value-norm comes from the checkpoint",
+        ),
+        (other_value_norm.as_str(), "leave out --value-norm"),
         ("--episodes 1 --force --critic bogus", "`own` or `team`"),
     ] {
         let o = train(extra);
         assert!(!o.status.success(), "{extra} accepted");
         assert!(stderr(&o).contains(needle), "{extra}: {}", stderr(&o));
-        if extra == garbage || extra == other_critic {
+        if extra == garbage || extra == other_critic || extra == other_value_norm {
             assert!(
                 run.join("run.json").is_file(),
                 "--force kept the run it refused to replace"
