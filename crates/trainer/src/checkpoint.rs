@@ -1,6 +1,7 @@
 //! Checkpoints: both nets and their Adam moments as safetensors, the rest of the trainer's
-//! state (configs, episode count, Adam steps, the trainer's random stream) as JSON metadata in
-//! the same file. Resuming from one continues exactly as if the run had not stopped.
+//! state (configs, episode count, Adam steps, the trainer's random stream, the value targets'
+//! statistics) as JSON metadata in the same file. Resuming from one continues exactly as if
+//! the run had not stopped.
 
 use crate::{PpoConfig, ReturnStats, TrainError, Trainer, Varied};
 use argus_core::MissionConfig;

@@ -217,8 +217,13 @@ fn collect(
         }
         buf.step(sim, &played, t, b);
     }
-    let norm = trainer.ppo.value_norm.then_some(&mut trainer.value_stats);
-    buf.evaluate(&trainer.value, b, &trainer.ppo, norm, &mut ws);
+    buf.evaluate(
+        &trainer.value,
+        b,
+        &trainer.ppo,
+        &mut trainer.value_stats,
+        &mut ws,
+    );
     agreed as f64 / (steps * b).max(1) as f64
 }
 

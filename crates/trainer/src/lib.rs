@@ -406,15 +406,15 @@ impl Rollout {
     }
 
     /// Once o_0..o_T and the rewards of `b` slots are in: V(o_t) for t = 0..=T (in chunks, to
-    /// bound the workspace), then the advantages and value targets by [`gae`]. With `norm`,
-    /// the value net's outputs are mapped back to returns first, and the targets are folded
-    /// into the statistics and standardised by them.
+    /// bound the workspace), then the advantages and value targets by [`gae`]. Under
+    /// [`PpoConfig::value_norm`] the value net's outputs are mapped back to returns by `stats`
+    /// first, and the targets are folded into `stats` and standardised by them.
     fn evaluate(
         &mut self,
         value: &Net,
         b: usize,
         ppo: &PpoConfig,
-        norm: Option<&mut ReturnStats>,
+        stats: &mut ReturnStats,
         ws: &mut Workspace,
     ) {
         let steps = self.rewards.len() / b;
@@ -428,7 +428,7 @@ impl Rollout {
             value.forward(o, v.len(), ws);
             v.copy_from_slice(ws.output());
         }
-        if let Some(stats) = &norm {
+        if ppo.value_norm {
             stats.denormalise(&mut values);
         }
         self.values = values;
@@ -440,7 +440,7 @@ impl Rollout {
             &mut self.advantages,
             &mut self.returns,
         );
-        if let Some(stats) = norm {
+        if ppo.value_norm {
             stats.update(&self.returns);
             stats.normalise(&mut self.returns);
         }
@@ -613,8 +613,7 @@ impl Trainer {
             }
             buf.step(&mut self.sim, &actions, t, b);
         }
-        let norm = self.ppo.value_norm.then_some(&mut self.value_stats);
-        buf.evaluate(&self.value, b, &self.ppo, norm, &mut ws);
+        buf.evaluate(&self.value, b, &self.ppo, &mut self.value_stats, &mut ws);
         if self.ppo.normalize_advantages {
             let n = buf.advantages.len() as f32;
             let mean = buf.advantages.iter().sum::<f32>() / n;
