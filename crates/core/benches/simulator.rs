@@ -5,6 +5,7 @@
 //! After the criterion groups the bench times both simulators once more with `Instant` and
 //! prints the ratio fast / naive (skipped under `cargo test` and when a filter excludes it).
 
+use argus_core::compact::compact_len;
 use argus_core::maps::{Knowledge, MapDelta, ObsParams, ALL_CELLS, TILE_CELLS};
 use argus_core::{Action, Mission, MissionConfig, VecMission};
 use criterion::{BatchSize, BenchmarkId, Criterion, SamplingMode, Throughput};
@@ -25,26 +26,36 @@ trait Bench {
 }
 
 /// The real simulator ([`VecMission`]) driven as the trainer drives it: each mission's
-/// crops are written right after its step ([`VecMission::step_observe`]).
+/// crops are written right after its step, as floats ([`VecMission::step_observe`]) or in
+/// their compact form, as the trainer keeps them ([`VecMission::step_observe_compact`],
+/// docs/model.md §4.1).
 struct Fast {
     vm: VecMission,
     rng: ChaCha8Rng,
     actions: Vec<Action>,
     rewards: Vec<f32>,
     obs: Vec<f32>,
+    /// Empty for the float crops.
+    compact: Vec<u16>,
 }
 
 impl Fast {
-    fn new(envs: usize) -> Self {
+    fn new(envs: usize, compact: bool) -> Self {
         let vm = VecMission::new(MissionConfig::default(), envs).expect("defaults are valid");
         let b = vm.agents();
         let mut obs = vec![0.0; b * vm.obs_len()];
         vm.observe(&mut obs);
+        let compact = if compact {
+            vec![0; b * compact_len(vm.config().crop)]
+        } else {
+            Vec::new()
+        };
         Self {
             rng: ChaCha8Rng::seed_from_u64(7),
             actions: vec![Action::STAY; b],
             rewards: vec![0.0; b],
             obs,
+            compact,
             vm,
         }
     }
@@ -59,9 +70,15 @@ impl Bench for Fast {
         for a in &mut self.actions {
             *a = Action::from_index(self.rng.random_range(0..Action::COUNT)).expect("in 0..9");
         }
-        self.vm
-            .step_observe(&self.actions, &mut self.rewards, &mut self.obs);
-        black_box(&self.obs);
+        if self.compact.is_empty() {
+            self.vm
+                .step_observe(&self.actions, &mut self.rewards, &mut self.obs);
+            black_box(&self.obs);
+        } else {
+            self.vm
+                .step_observe_compact(&self.actions, &mut self.rewards, &mut self.compact);
+            black_box(&self.compact);
+        }
         if self.vm.is_done() {
             black_box(self.vm.reset());
         }
@@ -354,25 +371,30 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 /// Agent-steps/s of the real simulator (1 and 2 rayon threads) and of the naive reference.
 fn throughput(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulator");
-    let mut fast = Fast::new(ENVS);
-    group.throughput(Throughput::Elements(fast.agents() as u64));
-    for threads in [1, 2] {
-        let pool = pool(threads);
-        group.bench_with_input(
-            BenchmarkId::new("vec_mission_step_observe", format!("{threads}_thread")),
-            &threads,
-            |b, _| {
-                b.iter_custom(|iters| {
-                    pool.install(|| {
-                        let start = Instant::now();
-                        for _ in 0..iters {
-                            fast.step();
-                        }
-                        start.elapsed()
+    for (name, compact) in [
+        ("vec_mission_step_observe", false),
+        ("vec_mission_step_observe_compact", true),
+    ] {
+        let mut fast = Fast::new(ENVS, compact);
+        group.throughput(Throughput::Elements(fast.agents() as u64));
+        for threads in [1, 2] {
+            let pool = pool(threads);
+            group.bench_with_input(
+                BenchmarkId::new(name, format!("{threads}_thread")),
+                &threads,
+                |b, _| {
+                    b.iter_custom(|iters| {
+                        pool.install(|| {
+                            let start = Instant::now();
+                            for _ in 0..iters {
+                                fast.step();
+                            }
+                            start.elapsed()
+                        })
                     })
-                })
-            },
-        );
+                },
+            );
+        }
     }
     // A step of the naive reference takes tens of milliseconds: few flat samples.
     let mut naive = naive::Naive::new(ENVS);
@@ -385,7 +407,7 @@ fn throughput(c: &mut Criterion) {
     // Where the step's time goes: stepping alone and cropping alone, single-threaded.
     let mut group = c.benchmark_group("simulator_parts");
     let pool = pool(1);
-    let mut fast = Fast::new(ENVS);
+    let mut fast = Fast::new(ENVS, false);
     group.throughput(Throughput::Elements(fast.agents() as u64));
     group.bench_function("vec_mission_step_only/1_thread", |b| {
         b.iter_custom(|iters| {
@@ -506,16 +528,20 @@ fn rate(bench: &mut dyn Bench, at_least: Duration) -> f64 {
     (steps * bench.agents() as u64) as f64 / start.elapsed().as_secs_f64()
 }
 
-/// Prints fast / naive, both single-threaded, timed with `Instant`: at [`ENVS`] episode slots
-/// (a batched rollout, whose maps and crops outgrow a 1-2 MiB L2 cache), and at 8 and 1 (the
-/// trainer's rollouts step `--envs` missions, 1 by default).
+/// Prints fast / naive, both single-threaded, timed with `Instant`, the fast simulator writing
+/// compact crops (as the trainer does) and float crops: at [`ENVS`] episode slots (a batched
+/// rollout, whose maps and crops outgrow a 1-2 MiB L2 cache), and at 8 and 1 (the trainer's
+/// rollouts step `--envs` missions, 1 by default).
 fn ratio() {
     for envs in [ENVS, 8, 1] {
-        let fast = pool(1).install(|| rate(&mut Fast::new(envs), Duration::from_secs(3)));
+        let pool = pool(1);
+        let compact = pool.install(|| rate(&mut Fast::new(envs, true), Duration::from_secs(3)));
+        let float = pool.install(|| rate(&mut Fast::new(envs, false), Duration::from_secs(3)));
         let naive = rate(&mut naive::Naive::new(envs), Duration::from_secs(3));
         println!(
-            "ratio (1 thread, Instant, 3 s each, {envs} episode slots): fast {fast:.0} agent-steps/s, naive {naive:.0} agent-steps/s, fast / naive = {:.1}x",
-            fast / naive
+            "ratio (1 thread, Instant, 3 s each, {envs} episode slots): compact {compact:.0} agent-steps/s ({:.1}x naive), float {float:.0} ({:.1}x), naive {naive:.0}",
+            compact / naive,
+            float / naive
         );
     }
 }

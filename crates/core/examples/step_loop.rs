@@ -2,10 +2,11 @@
 //! episode of random actions with crops every step, for `valgrind --tool=callgrind` (the
 //! checksum of the last crops shows that a change kept them).
 //!
-//! `step_loop ENVS EPISODES [crops|fused|scratch|none]` runs other slot counts and longer, on
+//! `step_loop ENVS EPISODES [crops|fused|compact|scratch|none]` runs other slot counts and longer, on
 //! one thread, and prints agent-steps/s: `crops` writes every sample's crop into the batch
 //! buffer once every mission has stepped, `fused` right after each mission's step
-//! (`VecMission::step_observe`, as the trainer does), `scratch` writes each mission's crops
+//! (`VecMission::step_observe`), `compact` the same in the compact form the trainer keeps
+//! (`VecMission::step_observe_compact`, docs/model.md §4.1), `scratch` writes each mission's crops
 //! into one small buffer reused by every mission (the crops' work without the batch buffer's
 //! cache traffic), `none` only steps. The differences split a step's time between the
 //! simulator, the crop and the batch buffer (BENCHMARKS.md).
@@ -25,8 +26,8 @@ fn main() {
     let envs = count(0, "ENVS", 16);
     let episodes = count(1, "EPISODES", 1);
     let mode = args.get(2).map_or("crops", String::as_str);
-    if !["crops", "fused", "scratch", "none"].contains(&mode) {
-        eprintln!("the mode must be crops, fused, scratch or none, not {mode:?}");
+    if !["crops", "fused", "compact", "scratch", "none"].contains(&mode) {
+        eprintln!("the mode must be crops, fused, compact, scratch or none, not {mode:?}");
         std::process::exit(2);
     }
     let pool = rayon::ThreadPoolBuilder::new()
@@ -40,6 +41,7 @@ fn main() {
         let per_mission = sim.obs_len() * sim.config().uavs as usize;
         let mut obs = vec![0.0; n * sim.obs_len()];
         let mut scratch = vec![0.0; per_mission];
+        let mut compact = vec![0u16; n * argus_core::compact::compact_len(sim.config().crop)];
         let mut rewards = vec![0.0; n];
         let mut actions = vec![Action::STAY; n];
         let start = Instant::now();
@@ -53,6 +55,7 @@ fn main() {
                 }
                 match mode {
                     "fused" => sim.step_observe(&actions, &mut rewards, &mut obs),
+                    "compact" => sim.step_observe_compact(&actions, &mut rewards, &mut compact),
                     "crops" => {
                         sim.step(&actions, &mut rewards);
                         sim.observe(&mut obs);
@@ -65,7 +68,7 @@ fn main() {
                     }
                     _ => sim.step(&actions, &mut rewards),
                 }
-                std::hint::black_box((&obs, &scratch));
+                std::hint::black_box((&obs, &scratch, &compact));
             }
         }
         let steps = n * sim.config().steps as usize * episodes;

@@ -129,6 +129,19 @@ impl Agent {
         );
     }
 
+    /// Writes o_t's compact form (docs/model.md §4.1) into `out`
+    /// (`compact::compact_len(crop)` values).
+    pub fn observe_compact(&self, out: &mut [u16]) {
+        crate::compact::write_compact(
+            &self.knowledge,
+            self.id,
+            self.sensing.cell,
+            self.sensing.step,
+            ObsParams::of(&self.config),
+            out,
+        );
+    }
+
     /// Asks `policy` for the next action from this agent's local knowledge only.
     pub fn act(&mut self, policy: &mut dyn Policy) -> Action {
         let view = AgentView {

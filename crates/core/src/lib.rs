@@ -4,6 +4,7 @@
 //! in-process simulator. No ROS, no async, no file I/O: the nodes and the trainer build on it.
 
 pub mod agent;
+pub mod compact;
 pub mod config;
 pub mod geometry;
 pub mod maps;

@@ -1264,41 +1264,22 @@ impl Knowledge {
             4 * plane,
             "observation buffer must hold 4 x crop x crop"
         );
-        if p.reach != p.crop / 2 {
+        if !crate::compact::has_compact_form(p) {
             self.write_foveal_observation(own, centre, t, p, out);
             return;
         }
-        let grid = self.cells.grid();
-        let half = c / 2;
-        let inv_t = if t == 0 { 0.0 } else { 1.0 / t as f32 };
-        crop_cells(self.cells.raw(), grid, centre, c, inv_t, out);
-        let (o1, rest) = out.split_at_mut(plane);
-        let (o3, o4) = rest[plane..].split_at_mut(plane);
-        o1[(half * c + half) as usize] = 1.0;
-        let index = |cell: Cell| {
-            let (k, l) = (cell.x - centre.x + half, cell.y - centre.y + half);
-            (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
+        // The compact sample on the stack up to the paper's crop.
+        const ON_STACK: usize = crate::compact::compact_len(21);
+        let n = crate::compact::compact_len(p.crop);
+        let (mut stack, mut heap) = ([0u16; ON_STACK], Vec::new());
+        let sample = if n <= ON_STACK {
+            &mut stack[..n]
+        } else {
+            heap.resize(n, 0);
+            &mut heap[..]
         };
-        // Rows come newest first, one step each: the decayed value changes once per row.
-        let mut value = ((u32::MAX, 0), 0.0);
-        let mut row_value = |step: u32, period: u32| {
-            if value.0 != (step, period) {
-                value = ((step, period), decayed(t, step, period));
-            }
-            value.1
-        };
-        self.uavs.for_each_younger(t, p.uav_decay, |s| {
-            if s.id != own {
-                if let Some(i) = index(s.cell) {
-                    o3[i] = o3[i].max(row_value(s.step, p.uav_decay));
-                }
-            }
-        });
-        self.targets.for_each_younger(t, p.target_decay, |s| {
-            if let Some(i) = index(s.cell) {
-                o4[i] = o4[i].max(row_value(s.step, p.target_decay));
-            }
-        });
+        crate::compact::write_compact(self, own, centre, t, p, sample);
+        crate::compact::expand(sample, out);
     }
 }
 
@@ -1424,73 +1405,6 @@ impl Fovea {
     pub fn cells(&self, p: usize) -> usize {
         self.cells[p]
     }
-}
-
-/// Planes 1 and 2 of the crop of side `c` around `centre` (without the own-position mark):
-/// 1 off the grid, else 0 in plane 1 and the cell's recency fraction in plane 2; planes 3 and
-/// 4 zeroed. Compiled for each SIMD instruction set and picked at run time; every lane
-/// computes the same as the scalar code, so the crop is the same on every machine.
-#[multiversion::multiversion(targets = "simd")]
-fn crop_cells(raw: &[u16], grid: Grid, centre: Cell, c: i32, inv_t: f32, out: &mut [f32]) {
-    let plane = (c * c) as usize;
-    let (o1, rest) = out.split_at_mut(plane);
-    let (o2, rest) = rest.split_at_mut(plane);
-    rest.fill(0.0);
-    let half = c / 2;
-    let y0 = centre.y - half;
-    let lo = (-y0).clamp(0, c) as usize;
-    let hi = (grid.width - y0).clamp(0, c) as usize;
-    o1.fill(0.0);
-    for ((k, r1), r2) in (0..c)
-        .zip(o1.chunks_exact_mut(c as usize))
-        .zip(o2.chunks_exact_mut(c as usize))
-    {
-        let x = centre.x + k - half;
-        if x < 0 || x >= grid.length || lo >= hi {
-            r1.fill(1.0);
-            r2.fill(1.0);
-            continue;
-        }
-        if lo > 0 {
-            r1[..lo].fill(1.0);
-            r2[..lo].fill(1.0);
-        }
-        if hi < r1.len() {
-            r1[hi..].fill(1.0);
-            r2[hi..].fill(1.0);
-        }
-        let src = x as usize * grid.width as usize + (y0 + lo as i32) as usize;
-        stamps_to_fractions(&raw[src..src + (hi - lo)], inv_t, &mut r2[lo..hi]);
-    }
-}
-
-/// `out[i] = (raw[i] - 1) / t` (0 for never-observed cells), eight lanes at a time.
-#[inline(always)]
-fn stamps_to_fractions(raw: &[u16], inv_t: f32, out: &mut [f32]) {
-    #[inline(always)]
-    fn fraction(r: u16, inv_t: f32) -> f32 {
-        f32::from(r.saturating_sub(1)) * inv_t
-    }
-    #[inline(always)]
-    fn lanes(r: &[u16], inv_t: f32, o: &mut [f32]) {
-        let r: &[u16; 8] = r.try_into().expect("8 lanes");
-        let o: &mut [f32; 8] = o.try_into().expect("8 lanes");
-        for i in 0..8 {
-            o[i] = fraction(r[i], inv_t);
-        }
-    }
-    let n = raw.len();
-    if n < 8 {
-        for (o, &r) in out.iter_mut().zip(raw) {
-            *o = fraction(r, inv_t);
-        }
-        return;
-    }
-    for (o, r) in out.chunks_exact_mut(8).zip(raw.chunks_exact(8)) {
-        lanes(r, inv_t, o);
-    }
-    // The last 8 again (overlapping the chunks): the same values, no scalar tail.
-    lanes(&raw[n - 8..], inv_t, &mut out[n - 8..n]);
 }
 
 /// What the observation crop needs besides the maps.

@@ -221,6 +221,15 @@ impl Mission {
         }
     }
 
+    /// Writes every UAV's compact observation into `out` (`M` samples of
+    /// `compact::compact_len(crop)`, by id).
+    pub fn observe_compact(&self, out: &mut [u16]) {
+        let n = crate::compact::compact_len(self.config.crop);
+        for (agent, o) in self.agents.iter().zip(out.chunks_exact_mut(n)) {
+            agent.observe_compact(o);
+        }
+    }
+
     /// Writes every UAV's team view into `out` (`M` samples of `4 * crop * crop`, by id):
     /// the centralised critic's input ([`World::write_team_views`]).
     pub fn observe_team(&self, out: &mut [f32]) {
@@ -435,17 +444,42 @@ impl VecMission {
     /// crops are written right after its step, while its maps are still in cache. The same
     /// rewards and observations as the two calls.
     pub fn step_observe(&mut self, actions: &[Action], rewards: &mut [f32], out: &mut [f32]) {
+        let n = self.obs_len();
+        self.step_then(actions, rewards, out, n, Mission::observe);
+    }
+
+    /// [`Self::step_observe`] with the observations in their compact form
+    /// (`agents() * compact::compact_len(crop)` values).
+    pub fn step_observe_compact(
+        &mut self,
+        actions: &[Action],
+        rewards: &mut [f32],
+        out: &mut [u16],
+    ) {
+        let n = crate::compact::compact_len(self.config.crop);
+        self.step_then(actions, rewards, out, n, Mission::observe_compact);
+    }
+
+    /// Steps each mission and then has `observe` write its `per_agent` values per UAV into
+    /// its share of `out`.
+    fn step_then<T: Send>(
+        &mut self,
+        actions: &[Action],
+        rewards: &mut [f32],
+        out: &mut [T],
+        per_agent: usize,
+        observe: impl Fn(&Mission, &mut [T]) + Sync,
+    ) {
         let m = self.config.uavs as usize;
-        let n = self.obs_len() * m;
         let w = self.config.reward;
         self.missions
             .par_iter_mut()
             .zip(actions.par_chunks(m))
             .zip(rewards.par_chunks_mut(m))
-            .zip(out.par_chunks_mut(n))
+            .zip(out.par_chunks_mut(per_agent * m))
             .for_each(|(((mission, a), r), o)| {
                 step_one(mission, a, r, &w);
-                mission.observe(o);
+                observe(mission, o);
             });
     }
 
@@ -468,6 +502,16 @@ impl VecMission {
             .par_iter()
             .zip(out.par_chunks_mut(n))
             .for_each(|(mission, o)| mission.observe(o));
+    }
+
+    /// Writes every sample's compact observation into `out` (`agents() *
+    /// compact::compact_len(crop)` values).
+    pub fn observe_compact(&self, out: &mut [u16]) {
+        let n = crate::compact::compact_len(self.config.crop) * self.config.uavs as usize;
+        self.missions
+            .par_iter()
+            .zip(out.par_chunks_mut(n))
+            .for_each(|(mission, o)| mission.observe_compact(o));
     }
 
     /// Writes every sample's team view into `out` (`agents() * obs_len()` floats), as

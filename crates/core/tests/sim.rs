@@ -579,16 +579,31 @@ fn an_episodes_returns_are_its_rewards_summed_over_the_steps_per_uav() {
 #[test]
 fn a_fused_step_and_crop_equals_a_step_then_the_crops() {
     // Three slots over two episodes each: `step_observe` gives the rewards and observations
-    // of `step` followed by `observe`, bit for bit, resets included.
+    // of `step` followed by `observe`, bit for bit, resets included, and so do
+    // `step_observe_compact` and `observe_compact` once expanded (docs/model.md §4.1).
     let cfg = small(5);
+    let k = argus_core::compact::compact_len(cfg.crop);
     let mut apart = argus_core::VecMission::new(cfg.clone(), 3).unwrap();
-    let mut fused = argus_core::VecMission::new(cfg, 3).unwrap();
+    let mut fused = argus_core::VecMission::new(cfg.clone(), 3).unwrap();
+    let mut compact = argus_core::VecMission::new(cfg, 3).unwrap();
     let (b, n) = (apart.agents(), apart.obs_len());
     let mut rng = Rng::seed_from_u64(9);
-    let (mut r1, mut r2) = (vec![0.0; b], vec![0.0; b]);
+    let (mut r1, mut r2, mut r3) = (vec![0.0; b], vec![0.0; b], vec![0.0; b]);
     let (mut o1, mut o2) = (vec![0.0; b * n], vec![f32::NAN; b * n]);
+    let (mut c3, mut o3) = (vec![u16::MAX; b * k], vec![f32::NAN; b * n]);
+    let expanded = |c: &[u16], o: &mut [f32], o1: &[f32]| {
+        for (s, out) in c.chunks_exact(k).zip(o.chunks_exact_mut(n)) {
+            argus_core::compact::expand(s, out);
+        }
+        o1.iter()
+            .zip(o.iter())
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    };
     let mut steps = 0;
     for _ in 0..2 {
+        apart.observe(&mut o1);
+        compact.observe_compact(&mut c3);
+        assert!(expanded(&c3, &mut o3, &o1), "first observations");
         while !apart.is_done() {
             let actions: Vec<Action> = (0..b)
                 .map(|_| Action::from_index(rand::Rng::random_range(&mut rng, 0..9)).unwrap())
@@ -596,15 +611,23 @@ fn a_fused_step_and_crop_equals_a_step_then_the_crops() {
             apart.step(&actions, &mut r1);
             apart.observe(&mut o1);
             fused.step_observe(&actions, &mut r2, &mut o2);
+            compact.step_observe_compact(&actions, &mut r3, &mut c3);
             assert_eq!(r1, r2, "rewards at step {steps}");
+            assert_eq!(r1, r3, "rewards of the compact form at step {steps}");
             assert!(
                 o1.iter().zip(&o2).all(|(a, b)| a.to_bits() == b.to_bits()),
                 "observations at step {steps}"
             );
+            assert!(
+                expanded(&c3, &mut o3, &o1),
+                "compact observations at step {steps}"
+            );
             steps += 1;
         }
-        assert!(fused.is_done());
-        assert_eq!(apart.reset(), fused.reset());
+        assert!(fused.is_done() && compact.is_done());
+        let resets = apart.reset();
+        assert_eq!(resets, fused.reset());
+        assert_eq!(resets, compact.reset());
     }
     assert!(steps > 2 && r1.iter().any(|&r| r != 0.0));
 }

@@ -24,6 +24,85 @@ pub const CONV_SIDE: usize = IN_SIDE - KERNEL + 1;
 /// Actions (policy outputs).
 pub const ACTIONS: usize = 9;
 
+/// A batch of network inputs: float samples, or compact samples that the first layer turns
+/// into floats one at a time (in a buffer that stays in the L1 cache), so a batch can be kept
+/// in fewer bytes than its floats.
+#[derive(Clone, Copy)]
+pub enum Inputs<'a> {
+    /// `IN_LEN` floats per sample, NCHW.
+    Dense(&'a [f32]),
+    /// `len` values per sample, each turned into its `IN_LEN` floats by `expand`.
+    Compact {
+        /// The samples, one after the other.
+        samples: &'a [u16],
+        /// Values per sample.
+        len: usize,
+        /// Writes a sample's floats.
+        expand: fn(&[u16], &mut [f32]),
+    },
+}
+
+impl<'a> Inputs<'a> {
+    /// How many samples the batch holds.
+    pub fn samples(&self) -> usize {
+        match *self {
+            Self::Dense(x) => x.len() / IN_LEN,
+            Self::Compact { samples, len, .. } => samples.len() / len,
+        }
+    }
+
+    /// Whether the batch is a whole number of samples.
+    fn is_whole(&self) -> bool {
+        match *self {
+            Self::Dense(x) => x.len() % IN_LEN == 0,
+            Self::Compact { samples, len, .. } => len > 0 && samples.len() % len == 0,
+        }
+    }
+
+    /// Samples `start..start + n`.
+    pub fn range(&self, start: usize, n: usize) -> Inputs<'a> {
+        match *self {
+            Self::Dense(x) => Self::Dense(&x[start * IN_LEN..(start + n) * IN_LEN]),
+            Self::Compact {
+                samples,
+                len,
+                expand,
+            } => Self::Compact {
+                samples: &samples[start * len..(start + n) * len],
+                len,
+                expand,
+            },
+        }
+    }
+
+    /// Writes sample `i`'s floats into `out` (`IN_LEN`).
+    pub fn copy_sample(&self, i: usize, out: &mut [f32]) {
+        match *self {
+            Self::Dense(x) => out.copy_from_slice(&x[i * IN_LEN..(i + 1) * IN_LEN]),
+            Self::Compact {
+                samples,
+                len,
+                expand,
+            } => expand(&samples[i * len..(i + 1) * len], out),
+        }
+    }
+
+    /// Sample `i`'s floats: borrowed, or written into `buf`.
+    pub fn sample<'b>(&'b self, i: usize, buf: &'b mut [f32]) -> &'b [f32] {
+        match *self {
+            Self::Dense(x) => &x[i * IN_LEN..(i + 1) * IN_LEN],
+            Self::Compact {
+                samples,
+                len,
+                expand,
+            } => {
+                expand(&samples[i * len..(i + 1) * len], &mut buf[..IN_LEN]);
+                &buf[..IN_LEN]
+            }
+        }
+    }
+}
+
 /// The network's widths: conv output channels and hidden units of the two hidden layers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Widths {
@@ -258,10 +337,14 @@ impl Net {
     /// for the policy) are in `ws.output()`, the activations stay in `ws` for
     /// [`Self::backward`].
     pub fn forward(&self, obs: &[f32], batch: usize, ws: &mut Workspace) {
-        assert_eq!(
-            obs.len(),
-            batch * IN_LEN,
-            "obs must hold batch x 4 x 21 x 21"
+        self.forward_inputs(Inputs::Dense(obs), batch, ws);
+    }
+
+    /// [`Self::forward`] of `batch` samples in either form ([`Inputs`]).
+    pub fn forward_inputs(&self, obs: Inputs, batch: usize, ws: &mut Workspace) {
+        assert!(
+            obs.is_whole() && obs.samples() == batch,
+            "obs must hold batch samples of 4 x 21 x 21"
         );
         let (flat, hidden) = (self.widths.flat(), self.widths.hidden);
         ws.resize(batch, self.widths, self.out);
@@ -422,7 +505,7 @@ fn group_len(g: usize, channels: usize) -> usize {
 /// output positions at a time, every tap's input loaded once for a group of output channels).
 /// The channel count is `b.len()`.
 #[multiversion::multiversion(targets = "simd")]
-fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
+fn conv_relu(w: &[f32], b: &[f32], obs: Inputs, batch: usize, out: &mut [f32]) {
     let channels = b.len();
     assert!(w.len() == channels * TAPS && out.len() >= batch * channels * PLANE);
     let groups = channels.div_ceil(GROUP);
@@ -443,11 +526,13 @@ fn conv_relu(w: &[f32], b: &[f32], obs: &[f32], batch: usize, out: &mut [f32]) {
         }
     }
     let mut wide = [[0.0f32; WIDE]; GROUP];
-    for (x, y) in obs
-        .chunks_exact(IN_LEN)
-        .zip(out.chunks_exact_mut(channels * PLANE))
+    let mut expanded = [0.0f32; IN_LEN];
+    for (i, y) in out
+        .chunks_exact_mut(channels * PLANE)
         .take(batch)
+        .enumerate()
     {
+        let x = obs.sample(i, &mut expanded);
         for g in 0..groups {
             let (wg, bias) = (&wg[g * TAPS..(g + 1) * TAPS], bg[g]);
             for q in (0..CHUNKS).map(|c| c * LANES) {
@@ -905,7 +990,7 @@ mod tests {
             .map(|_| rng.random_range(-1.0..1.0))
             .collect();
         let mut y = vec![0.0; batch * flat];
-        conv_relu(&w, &b, &obs, batch, &mut y);
+        conv_relu(&w, &b, Inputs::Dense(&obs), batch, &mut y);
         let (mut d_w, mut d_b) = (vec![0.5; w.len()], vec![0.5; b.len()]);
         conv_backward(&obs, &d_y, batch, &mut d_w, &mut d_b);
         let (mut ref_w, mut ref_b) = (vec![0.5f64; w.len()], vec![0.5f64; b.len()]);
@@ -946,6 +1031,52 @@ mod tests {
         for (i, (&g, &r)) in d_b.iter().zip(&ref_b).enumerate() {
             assert!((f64::from(g) - r).abs() < 1e-3, "d_b[{i}]: {g} vs {r}");
         }
+    }
+
+    /// A test's compact form: one value per float, `v / 64`.
+    fn sixty_fourths(sample: &[u16], out: &mut [f32]) {
+        for (o, &v) in out.iter_mut().zip(sample) {
+            *o = f32::from(v) / 64.0;
+        }
+    }
+
+    #[test]
+    fn compact_inputs_give_the_outputs_of_their_floats() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let net = Net::init(Widths::new(6, 32).unwrap(), ACTIONS, &mut rng);
+        let batch = 5;
+        let compact: Vec<u16> = (0..batch * IN_LEN)
+            .map(|_| rng.random_range(0..256))
+            .collect();
+        let dense: Vec<f32> = compact.iter().map(|&v| f32::from(v) / 64.0).collect();
+        let mut ws = Workspace::default();
+        net.forward(&dense, batch, &mut ws);
+        let want = ws.output().to_vec();
+        let inputs = Inputs::Compact {
+            samples: &compact,
+            len: IN_LEN,
+            expand: sixty_fourths,
+        };
+        net.forward_inputs(inputs, batch, &mut ws);
+        assert_eq!(ws.output(), &want[..]);
+        // A sub-batch is the same samples.
+        net.forward_inputs(inputs.range(2, 3), 3, &mut ws);
+        assert_eq!(ws.output(), &want[2 * ACTIONS..]);
+        assert_ne!(want[..ACTIONS], want[ACTIONS..2 * ACTIONS]);
+    }
+
+    #[test]
+    #[should_panic(expected = "batch samples")]
+    fn a_batch_of_the_wrong_size_is_refused() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let net = Net::init(Widths::PAPER, ACTIONS, &mut rng);
+        let compact = vec![0u16; 2 * IN_LEN + 1];
+        let inputs = Inputs::Compact {
+            samples: &compact,
+            len: IN_LEN,
+            expand: sixty_fourths,
+        };
+        net.forward_inputs(inputs, 2, &mut Workspace::default());
     }
 
     #[test]

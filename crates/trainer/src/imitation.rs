@@ -8,7 +8,7 @@ use crate::{add_cross_entropy, scenarios, teacher_policies, Learner, Rollout, Tr
 use argus_core::{
     Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
 };
-use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS, IN_LEN};
+use argus_nn::{softmax, Adam, Net, Workspace, ACTIONS};
 use rand::seq::SliceRandom;
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
@@ -192,7 +192,7 @@ fn collect(
     let b = sim.agents();
     let steps = sim.config().steps as usize;
     let buf: &mut Rollout = &mut trainer.buf;
-    buf.start(steps, b, trainer.ppo.critic);
+    buf.start(sim, steps, b, trainer.ppo.critic);
     let mut ws = Workspace::default();
     let mut probs = vec![0.0; b * ACTIONS];
     let mut labels = vec![Action::STAY; b];
@@ -200,9 +200,9 @@ fn collect(
     let mut agreed = 0usize;
     buf.observe(sim, 0, b);
     for t in 0..steps {
-        let obs = &buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
+        let obs = buf.obs.inputs().range(t * b, b);
         sim.act_with(teachers, &mut labels);
-        trainer.policy.forward(obs, b, &mut ws);
+        trainer.policy.forward_inputs(obs, b, &mut ws);
         softmax(ws.output(), ACTIONS, &mut probs);
         for (i, p) in probs.chunks_exact(ACTIONS).enumerate() {
             let rng = &mut trainer.rng;
@@ -237,7 +237,7 @@ impl Learner {
         buf: &Rollout,
         idx: &[usize],
     ) -> f64 {
-        self.gather(&buf.obs, idx);
+        self.gather(buf.obs.inputs(), idx);
         let n = idx.len();
         net.forward(&self.obs, n, &mut self.ws);
         self.probs.resize(n * ACTIONS, 0.0);

@@ -9,6 +9,7 @@
 pub mod checkpoint;
 pub mod imitation;
 pub mod net_policy;
+mod observations;
 pub mod scenarios;
 pub mod value_norm;
 
@@ -20,7 +21,8 @@ pub use value_norm::ReturnStats;
 use argus_core::{
     Action, ActionSelection, MetricsSummary, MissionConfig, Policy, PolicyFactory, VecMission,
 };
-use argus_nn::{softmax, Adam, Net, Widths, Workspace, ACTIONS, IN_LEN};
+use argus_nn::{softmax, Adam, Inputs, Net, Widths, Workspace, ACTIONS, IN_LEN};
+use observations::Observations;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -344,7 +346,7 @@ pub struct Trainer {
 /// Everything one update collects.
 #[derive(Default)]
 struct Rollout {
-    obs: Vec<f32>,
+    obs: Observations,
     /// The value net's inputs when they are not `obs` (the team critic; empty otherwise).
     team: Vec<f32>,
     actions: Vec<u8>,
@@ -360,9 +362,9 @@ struct Rollout {
 }
 
 impl Rollout {
-    /// Empties the buffer for an episode of `steps` steps over `b` slots.
-    fn start(&mut self, steps: usize, b: usize, critic: Critic) {
-        self.obs.resize((steps + 1) * b * IN_LEN, 0.0);
+    /// Empties the buffer for an episode of `sim`'s missions, `steps` steps over `b` slots.
+    fn start(&mut self, sim: &VecMission, steps: usize, b: usize, critic: Critic) {
+        self.obs.start(sim, (steps + 1) * b);
         match critic {
             Critic::Own => self.team.clear(),
             Critic::Team => self.team.resize((steps + 1) * b * IN_LEN, 0.0),
@@ -379,9 +381,9 @@ impl Rollout {
     fn observe(&mut self, sim: &VecMission, t: usize, b: usize) {
         let at = t * b * IN_LEN..(t + 1) * b * IN_LEN;
         if !self.team.is_empty() {
-            sim.observe_team(&mut self.team[at.clone()]);
+            sim.observe_team(&mut self.team[at]);
         }
-        sim.observe(&mut self.obs[at]);
+        self.obs.observe(sim, t * b);
     }
 
     /// Steps `sim` with `actions`, writing step `t`'s rewards and the observations of step
@@ -390,18 +392,18 @@ impl Rollout {
     fn step(&mut self, sim: &mut VecMission, actions: &[Action], t: usize, b: usize) {
         let next = (t + 1) * b * IN_LEN..(t + 2) * b * IN_LEN;
         let rewards = &mut self.rewards[t * b..(t + 1) * b];
-        sim.step_observe(actions, rewards, &mut self.obs[next.clone()]);
+        self.obs.step(sim, actions, rewards, (t + 1) * b);
         if !self.team.is_empty() {
             sim.observe_team(&mut self.team[next]);
         }
     }
 
     /// What the value net reads: the team views, or the observations.
-    fn value_inputs(&self) -> &[f32] {
+    fn value_inputs(&self) -> Inputs<'_> {
         if self.team.is_empty() {
-            &self.obs
+            self.obs.inputs()
         } else {
-            &self.team
+            Inputs::Dense(&self.team)
         }
     }
 
@@ -420,12 +422,9 @@ impl Rollout {
         let steps = self.rewards.len() / b;
         let mut values = std::mem::take(&mut self.values);
         values.resize((steps + 1) * b, 0.0);
-        for (o, v) in self
-            .value_inputs()
-            .chunks(1024 * IN_LEN)
-            .zip(values.chunks_mut(1024))
-        {
-            value.forward(o, v.len(), ws);
+        let inputs = self.value_inputs();
+        for (i, v) in values.chunks_mut(1024).enumerate() {
+            value.forward_inputs(inputs.range(i * 1024, v.len()), v.len(), ws);
             v.copy_from_slice(ws.output());
         }
         if ppo.value_norm {
@@ -580,7 +579,7 @@ impl Trainer {
         let b = self.sim.agents();
         let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
-        buf.start(steps, b, self.ppo.critic);
+        buf.start(&self.sim, steps, b, self.ppo.critic);
         let weight = self.ppo.teacher_weight_at(self.episodes_done);
         let mut teachers = if weight > 0.0 {
             let factory = self
@@ -602,8 +601,8 @@ impl Trainer {
                 self.sim.act_with(&mut teachers, &mut labels);
                 buf.labels.extend(labels.iter().map(|a| a.index() as u8));
             }
-            let obs = &buf.obs[t * b * IN_LEN..(t + 1) * b * IN_LEN];
-            self.policy.forward(obs, b, &mut ws);
+            let obs = buf.obs.inputs().range(t * b, b);
+            self.policy.forward_inputs(obs, b, &mut ws);
             softmax(ws.output(), ACTIONS, &mut probs);
             for (i, p) in probs.chunks_exact(ACTIONS).enumerate() {
                 actions[i] = ActionSelection::Sample.choose(p, &mut self.rng);
@@ -792,11 +791,12 @@ pub(crate) fn add_cross_entropy(p: &[f32], action: usize, scale: f32, d_logits: 
 }
 
 impl Learner {
-    /// Copies the samples `idx` of `inputs` (a rollout's observations or value inputs).
-    fn gather(&mut self, inputs: &[f32], idx: &[usize]) {
+    /// Writes the floats of the samples `idx` of `inputs` (a rollout's observations or
+    /// value inputs).
+    fn gather(&mut self, inputs: Inputs, idx: &[usize]) {
         self.obs.resize(idx.len() * IN_LEN, 0.0);
         for (dst, &k) in self.obs.chunks_exact_mut(IN_LEN).zip(idx) {
-            dst.copy_from_slice(&inputs[k * IN_LEN..(k + 1) * IN_LEN]);
+            inputs.copy_sample(k, dst);
         }
     }
 
@@ -810,7 +810,7 @@ impl Learner {
         ppo: &PpoConfig,
         idx: &[usize],
     ) -> PolicyStep {
-        self.gather(&buf.obs, idx);
+        self.gather(buf.obs.inputs(), idx);
         let n = idx.len();
         net.forward(&self.obs, n, &mut self.ws);
         self.probs.resize(n * ACTIONS, 0.0);

@@ -1,0 +1,233 @@
+//! The observation o_t in integers (docs/model.md §4.1): what the crop reads off the maps,
+//! before it becomes floats. A compact sample is `compact_len(crop)` `u16`s: a header (t,
+//! the decay periods, the crop's rows and columns on the grid) and three planes, the cells'
+//! raw stamps and the UAV and target sightings as decay levels (`period - age`, 0 for none).
+//! [`expand`] turns it into the float crop, which [`Knowledge::write_observation`] is made
+//! of, so a network's first layer can read compact samples: 2.6 KB per agent-step to write
+//! and to keep at the paper's crop instead of 7 KB.
+
+use crate::geometry::Cell;
+use crate::maps::{Knowledge, ObsParams};
+
+/// `u16`s before the planes: t (low, high), t_U, t_T, then the crop's rows and columns on
+/// the grid as half-open ranges (row start, row end, column start, column end).
+pub const HEADER: usize = 8;
+
+/// `u16`s in one compact sample of side `crop`.
+pub const fn compact_len(crop: u32) -> usize {
+    HEADER + 3 * (crop * crop) as usize
+}
+
+/// Whether the crop of `p` has a compact form: the paper's crop, one cell per pixel (a
+/// foveal crop's pixels average blocks of cells).
+pub fn has_compact_form(p: ObsParams) -> bool {
+    p.reach == p.crop / 2
+        && p.uav_decay <= u32::from(u16::MAX)
+        && p.target_decay <= u32::from(u16::MAX)
+}
+
+/// Writes the compact form of the crop centred on `centre` into `out` (`compact_len(crop)`).
+///
+/// # Panics
+/// If the crop has no compact form ([`has_compact_form`]) or `out` has the wrong length.
+pub fn write_compact(
+    knowledge: &Knowledge,
+    own: u16,
+    centre: Cell,
+    t: u32,
+    p: ObsParams,
+    out: &mut [u16],
+) {
+    assert!(has_compact_form(p), "a foveal crop has no compact form");
+    let c = p.crop as i32;
+    let plane = (c * c) as usize;
+    assert_eq!(
+        out.len(),
+        compact_len(p.crop),
+        "compact buffer must hold the header and 3 planes"
+    );
+    let (header, planes) = out.split_at_mut(HEADER);
+    let (stamps, rest) = planes.split_at_mut(plane);
+    let (uavs, targets) = rest.split_at_mut(plane);
+    let grid = knowledge.cells().grid();
+    let half = c / 2;
+    let (x0, y0) = (centre.x - half, centre.y - half);
+    let rows = ((-x0).clamp(0, c), (grid.length - x0).clamp(0, c));
+    let cols = ((-y0).clamp(0, c), (grid.width - y0).clamp(0, c));
+    header.copy_from_slice(&[
+        t as u16,
+        (t >> 16) as u16,
+        p.uav_decay as u16,
+        p.target_decay as u16,
+        rows.0 as u16,
+        rows.1 as u16,
+        cols.0 as u16,
+        cols.1 as u16,
+    ]);
+    let raw = knowledge.cells().raw();
+    let width = grid.width as usize;
+    let (lo, hi) = (cols.0 as usize, cols.1 as usize);
+    stamps.fill(0);
+    if lo < hi {
+        let rows = rows.0 as usize..rows.1 as usize;
+        for (k, row) in stamps
+            .chunks_exact_mut(c as usize)
+            .enumerate()
+            .take(rows.end)
+            .skip(rows.start)
+        {
+            let src = (x0 + k as i32) as usize * width + (y0 + lo as i32) as usize;
+            copy_lanes(&raw[src..src + (hi - lo)], &mut row[lo..hi]);
+        }
+    }
+    uavs.fill(0);
+    targets.fill(0);
+    let index = |cell: Cell| {
+        let (k, l) = (cell.x - x0, cell.y - y0);
+        (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
+    };
+    let level = |step: u32, period: u32| (period - t.saturating_sub(step)) as u16;
+    knowledge.uavs().for_each_younger(t, p.uav_decay, |s| {
+        if s.id != own {
+            if let Some(i) = index(s.cell) {
+                uavs[i] = uavs[i].max(level(s.step, p.uav_decay));
+            }
+        }
+    });
+    knowledge
+        .targets()
+        .for_each_younger(t, p.target_decay, |s| {
+            if let Some(i) = index(s.cell) {
+                targets[i] = targets[i].max(level(s.step, p.target_decay));
+            }
+        });
+}
+
+/// `out.copy_from_slice(src)` for a crop row, eight lanes at a time (a row is too short for
+/// a call to `memcpy` to pay).
+#[inline(always)]
+fn copy_lanes(src: &[u16], out: &mut [u16]) {
+    let n = src.len();
+    if n < 8 {
+        out.copy_from_slice(src);
+        return;
+    }
+    for (o, s) in out.chunks_exact_mut(8).zip(src.chunks_exact(8)) {
+        let s: &[u16; 8] = s.try_into().expect("8 lanes");
+        o.copy_from_slice(s);
+    }
+    // The last 8 again (overlapping the chunks): no scalar tail.
+    let s: &[u16; 8] = src[n - 8..].try_into().expect("8 lanes");
+    out[n - 8..].copy_from_slice(s);
+}
+
+/// The header fields of a compact sample.
+#[derive(Clone, Copy, Debug)]
+struct Header {
+    inv_t: f32,
+    uav_period: f32,
+    target_period: f32,
+    rows: (usize, usize),
+    cols: (usize, usize),
+}
+
+impl Header {
+    fn of(sample: &[u16]) -> Self {
+        let t = u32::from(sample[0]) | u32::from(sample[1]) << 16;
+        Self {
+            inv_t: if t == 0 { 0.0 } else { 1.0 / t as f32 },
+            uav_period: f32::from(sample[2]),
+            target_period: f32::from(sample[3]),
+            rows: (usize::from(sample[4]), usize::from(sample[5])),
+            cols: (usize::from(sample[6]), usize::from(sample[7])),
+        }
+    }
+}
+
+/// Writes the float crop (`4 * crop * crop`, NCHW, docs/model.md §4) of the compact sample
+/// `sample` into `out`, the side taken from `out`: exactly what
+/// [`Knowledge::write_observation`] writes for the same maps. Compiled for each SIMD
+/// instruction set and picked at run time; every lane computes what the scalar code would.
+///
+/// # Panics
+/// If `out` does not hold four square planes, `sample` is not a compact sample of their
+/// side, or its header's column range reaches beyond that side (a sample [`write_compact`] did not
+/// write).
+#[multiversion::multiversion(targets = "simd")]
+pub fn expand(sample: &[u16], out: &mut [f32]) {
+    let plane = out.len() / 4;
+    let crop = plane.isqrt();
+    assert!(
+        4 * crop * crop == out.len() && crop % 2 == 1,
+        "observation buffer must hold 4 x crop x crop (crop odd)"
+    );
+    assert_eq!(
+        sample.len(),
+        HEADER + 3 * plane,
+        "compact sample of side {crop}"
+    );
+    let h = Header::of(sample);
+    let (stamps, rest) = sample[HEADER..].split_at(plane);
+    let (uavs, targets) = rest.split_at(plane);
+    let (o1, rest) = out.split_at_mut(plane);
+    let (o2, rest) = rest.split_at_mut(plane);
+    let (o3, o4) = rest.split_at_mut(plane);
+    o1.fill(0.0);
+    let (lo, hi) = h.cols;
+    for (k, ((r1, r2), src)) in o1
+        .chunks_exact_mut(crop)
+        .zip(o2.chunks_exact_mut(crop))
+        .zip(stamps.chunks_exact(crop))
+        .enumerate()
+    {
+        if k < h.rows.0 || k >= h.rows.1 || lo >= hi {
+            r1.fill(1.0);
+            r2.fill(1.0);
+            continue;
+        }
+        r1[..lo].fill(1.0);
+        r2[..lo].fill(1.0);
+        r1[hi..].fill(1.0);
+        r2[hi..].fill(1.0);
+        stamps_to_fractions(&src[lo..hi], h.inv_t, &mut r2[lo..hi]);
+    }
+    o1[crop / 2 * crop + crop / 2] = 1.0;
+    levels_to_values(uavs, h.uav_period, o3);
+    levels_to_values(targets, h.target_period, o4);
+}
+
+/// `out[i] = (raw[i] - 1) / t` (0 for never-observed cells), eight lanes at a time.
+#[inline(always)]
+fn stamps_to_fractions(raw: &[u16], inv_t: f32, out: &mut [f32]) {
+    lanes_of(raw, out, |r| f32::from(r.saturating_sub(1)) * inv_t);
+}
+
+/// `out[i] = level[i] / period`, the decayed value of eqs. 14-15 and 18-19.
+#[inline(always)]
+fn levels_to_values(levels: &[u16], period: f32, out: &mut [f32]) {
+    lanes_of(levels, out, |v| f32::from(v) / period);
+}
+
+/// `out[i] = f(src[i])`, eight lanes at a time, the last eight again (overlapping) instead of
+/// a scalar tail.
+#[inline(always)]
+fn lanes_of(src: &[u16], out: &mut [f32], f: impl Fn(u16) -> f32) {
+    let n = src.len();
+    if n < 8 {
+        for (o, &r) in out.iter_mut().zip(src) {
+            *o = f(r);
+        }
+        return;
+    }
+    let lanes = |r: &[u16], o: &mut [f32]| {
+        let r: &[u16; 8] = r.try_into().expect("8 lanes");
+        let o: &mut [f32; 8] = o.try_into().expect("8 lanes");
+        for i in 0..8 {
+            o[i] = f(r[i]);
+        }
+    };
+    for (o, r) in out.chunks_exact_mut(8).zip(src.chunks_exact(8)) {
+        lanes(r, o);
+    }
+    lanes(&src[n - 8..], &mut out[n - 8..n]);
+}
