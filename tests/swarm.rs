@@ -349,9 +349,15 @@ fn the_interface_package_built_from_pypi_decodes_the_live_argus_msgs_topics() {
     }
     let inbox = &seen["inboxes"][0];
     assert_eq!(inbox["uav"], 0, "{inbox}");
-    assert_eq!(
+    // One stamp per cell that a tile's mask selects (a tile carries only the cells the
+    // relay has new for the receiver, all 64 early in a mission, fewer later).
+    let (tiles, stamps) = (
+        inbox["tiles"].as_u64().unwrap(),
         inbox["stamps"].as_u64().unwrap(),
-        inbox["tiles"].as_u64().unwrap() * argus_core::maps::TILE_CELLS as u64,
+    );
+    assert_eq!(stamps, inbox["masked"].as_u64().unwrap(), "{inbox}");
+    assert!(
+        stamps >= tiles && stamps <= tiles * argus_core::maps::TILE_CELLS as u64,
         "{inbox}"
     );
 }

@@ -26,7 +26,9 @@ node.create_subscription(Inbox, "/uav_0/inbox",
                          lambda m: inboxes.append({"uav": m.uav, "step": m.step,
                                                    "deltas": len(m.deltas),
                                                    "tiles": sum(len(d.tile_ids) for d in m.deltas),
-                                                   "stamps": sum(len(d.stamps) for d in m.deltas)}),
+                                                   "stamps": sum(len(d.stamps) for d in m.deltas),
+                                                   "masked": sum(bin(k).count("1") for d in m.deltas
+                                                                 for k in d.tile_masks)}),
                          QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT))
 deadline = time.monotonic() + timeout
 while time.monotonic() < deadline and (len(metrics) < 3 or not inboxes):
