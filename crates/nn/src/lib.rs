@@ -87,16 +87,12 @@ impl<'a> Inputs<'a> {
         }
     }
 
-    /// Sample `i`'s floats: borrowed, or written into `buf`.
+    /// Sample `i`'s floats: borrowed, or written into `buf` ([`Self::copy_sample`]).
     pub fn sample<'b>(&'b self, i: usize, buf: &'b mut [f32]) -> &'b [f32] {
         match *self {
             Self::Dense(x) => &x[i * IN_LEN..(i + 1) * IN_LEN],
-            Self::Compact {
-                samples,
-                len,
-                expand,
-            } => {
-                expand(&samples[i * len..(i + 1) * len], &mut buf[..IN_LEN]);
+            Self::Compact { .. } => {
+                self.copy_sample(i, &mut buf[..IN_LEN]);
                 &buf[..IN_LEN]
             }
         }

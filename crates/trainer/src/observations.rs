@@ -44,19 +44,18 @@ impl Observations {
         }
     }
 
-    /// Values per sample.
-    fn len(&self) -> usize {
-        match self {
+    /// Where the samples `first..` of `sim`'s agents lie in the buffer.
+    fn span(&self, sim: &VecMission, first: usize) -> std::ops::Range<usize> {
+        let len = match self {
             Self::Dense(_) => IN_LEN,
             Self::Compact { len, .. } => *len,
-        }
+        };
+        first * len..(first + sim.agents()) * len
     }
 
     /// Writes the current observations of `sim` as samples `first..`.
     pub(crate) fn observe(&mut self, sim: &VecMission, first: usize) {
-        let n = sim.agents();
-        let len = self.len();
-        let at = first * len..(first + n) * len;
+        let at = self.span(sim, first);
         match self {
             Self::Dense(v) => sim.observe(&mut v[at]),
             Self::Compact { samples, .. } => sim.observe_compact(&mut samples[at]),
@@ -72,9 +71,7 @@ impl Observations {
         rewards: &mut [f32],
         first: usize,
     ) {
-        let n = sim.agents();
-        let len = self.len();
-        let at = first * len..(first + n) * len;
+        let at = self.span(sim, first);
         match self {
             Self::Dense(v) => sim.step_observe(actions, rewards, &mut v[at]),
             Self::Compact { samples, .. } => {
