@@ -151,6 +151,10 @@ pub struct TrainArgs {
     /// PPO episodes over which the kickstarting weight falls to 0.
     #[arg(long, default_value_t = 1000)]
     pub kickstart_episodes: u64,
+    /// Kickstart only the episodes of at least this many UAVs (0, the default: all), such as
+    /// the many-UAV missions of `--vary sweeps`.
+    #[arg(long, default_value_t = 0)]
+    pub kickstart_min_uavs: u32,
     /// What the value net sees: `own`, the UAV's observation (the paper), or `team`, a
     /// centralised critic's view of the whole grid's truth at the same shape (training only;
     /// the policy still sees its own observation). Comes from the checkpoint when resuming.
@@ -250,6 +254,7 @@ fn ppo_config(a: &TrainArgs, init: Option<Widths>) -> PpoConfig {
             0.0
         },
         teacher_episodes: a.kickstart_episodes,
+        teacher_min_uavs: a.kickstart_min_uavs,
         critic: a.critic.unwrap_or_default(),
         widths: Widths {
             conv_channels: a.conv_channels.unwrap_or(init.conv_channels),

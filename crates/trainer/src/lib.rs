@@ -74,6 +74,11 @@ pub struct PpoConfig {
     /// PPO episodes over which the weight falls linearly to 0.
     #[serde(default)]
     pub teacher_episodes: u64,
+    /// Kickstart only the episodes of at least this many UAVs (0: every episode): a teacher
+    /// for one part of a scenario range, where the reward ranks it above the policy and
+    /// training alone drifts away from it.
+    #[serde(default)]
+    pub teacher_min_uavs: u32,
     /// What the value net sees (the paper: the UAV's own observation).
     #[serde(default)]
     pub critic: Critic,
@@ -145,6 +150,7 @@ impl Default for PpoConfig {
             teacher: None,
             teacher_weight: 0.0,
             teacher_episodes: 0,
+            teacher_min_uavs: 0,
             critic: Critic::Own,
             widths: Widths::PAPER,
             value_norm: false,
@@ -225,6 +231,13 @@ impl PpoConfig {
                 value: value.to_string(),
                 allowed,
             });
+        }
+        if self.teacher_min_uavs > 0 && self.teacher_weight == 0.0 {
+            return err(
+                "teacher_min_uavs",
+                self.teacher_min_uavs.to_string(),
+                "must be 0 without a teacher (teacher_weight > 0)",
+            );
         }
         if self.teacher_weight > 0.0 && self.teacher_episodes == 0 {
             return err(
@@ -580,7 +593,11 @@ impl Trainer {
         let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
         buf.start(&self.sim, steps, b, self.ppo.critic);
-        let weight = self.ppo.teacher_weight_at(self.episodes_done);
+        let weight = if self.sim.config().uavs >= self.ppo.teacher_min_uavs {
+            self.ppo.teacher_weight_at(self.episodes_done)
+        } else {
+            0.0
+        };
         let mut teachers = if weight > 0.0 {
             let factory = self
                 .teacher

@@ -109,4 +109,39 @@ fn bad_kickstarting_settings_name_their_field() {
         let e = Trainer::new(m, p).err().expect("refused");
         assert!(e.to_string().contains(&format!("`{field}`")), "{e}");
     }
+    let (m, p) = kickstarted(0.0, 10, 3);
+    let p = PpoConfig {
+        teacher_min_uavs: 12,
+        ..p
+    };
+    let e = Trainer::new(m, p).err().expect("refused");
+    assert!(e.to_string().contains("`teacher_min_uavs` = 12"), "{e}");
+}
+
+#[test]
+fn kickstarting_can_be_kept_to_the_many_uav_missions() {
+    use argus_trainer::scenarios::{self, Varied};
+    let (m, p) = kickstarted(1.0, 1000, 8);
+    let p = PpoConfig {
+        teacher_min_uavs: 3,
+        ..p
+    };
+    let vary = vec![Varied::parse("7=2..4").unwrap()];
+    let mut t = Trainer::with_ranges(m.clone(), vary.clone(), p.clone()).unwrap();
+    t.set_teacher(Box::new(stay));
+    let (mut kicked, mut plain) = (0, 0);
+    for k in 0..p.episodes {
+        let uavs = scenarios::draw(&m, &vary, p.seed, k).uavs;
+        let s = t.update();
+        if uavs >= 3 {
+            assert_eq!(s.teacher_weight, p.teacher_weight_at(k), "{uavs} UAVs");
+            assert!(s.teacher_cross_entropy > 0.0, "{uavs} UAVs");
+            kicked += 1;
+        } else {
+            assert_eq!(s.teacher_weight, 0.0, "{uavs} UAVs");
+            assert_eq!(s.teacher_cross_entropy, 0.0, "{uavs} UAVs");
+            plain += 1;
+        }
+    }
+    assert!(kicked > 0 && plain > 0, "{kicked} kickstarted, {plain} not");
 }
