@@ -155,6 +155,13 @@ pub struct TrainArgs {
     /// the many-UAV missions of `--vary sweeps`.
     #[arg(long, default_value_t = 0)]
     pub kickstart_min_uavs: u32,
+    /// Anchoring (0, the default: off): in the updates kickstarting leaves out (every update
+    /// without --kickstart), the policy loss also adds this weight times KL(anchor ||
+    /// policy), the anchor being the policy as PPO started (its --init), so that a fine-tune
+    /// aimed at part of the range keeps its moves on the rest. Comes from the checkpoint when
+    /// resuming.
+    #[arg(long, default_value_t = 0.0)]
+    pub anchor_weight: f64,
     /// What the value net sees: `own`, the UAV's observation (the paper), or `team`, a
     /// centralised critic's view of the whole grid's truth at the same shape (training only;
     /// the policy still sees its own observation). Comes from the checkpoint when resuming.
@@ -198,6 +205,12 @@ pub struct LogRow {
     /// Mean cross-entropy of the teacher's moves under the policy.
     #[serde(default)]
     pub teacher_cross_entropy: f64,
+    /// Mean anchoring weight (0 without anchoring).
+    #[serde(default)]
+    pub anchor_weight: f64,
+    /// Mean KL(anchor || policy) of the move probabilities.
+    #[serde(default)]
+    pub anchor_kl: f64,
     /// Mean eta of the training episodes.
     pub eta: f64,
     /// Mean sigma of the training episodes.
@@ -255,6 +268,7 @@ fn ppo_config(a: &TrainArgs, init: Option<Widths>) -> PpoConfig {
         },
         teacher_episodes: a.kickstart_episodes,
         teacher_min_uavs: a.kickstart_min_uavs,
+        anchor_weight: a.anchor_weight,
         critic: a.critic.unwrap_or_default(),
         widths: Widths {
             conv_channels: a.conv_channels.unwrap_or(init.conv_channels),
@@ -284,6 +298,8 @@ fn summarise(window: &[UpdateStats], wall_s: f64) -> LogRow {
         entropy: avg(|s| s.entropy),
         teacher_weight: avg(|s| s.teacher_weight),
         teacher_cross_entropy: avg(|s| s.teacher_cross_entropy),
+        anchor_weight: avg(|s| s.anchor_weight),
+        anchor_kl: avg(|s| s.anchor_kl),
         eta: avg(|s| s.eta),
         sigma: avg(|s| s.sigma),
         beta: avg(|s| s.beta),
@@ -474,6 +490,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     if args.resume && args.kickstart.is_some() {
         bail!("--kickstart comes from the checkpoint when resuming; leave it out");
     }
+    if args.resume && args.anchor_weight != 0.0 {
+        bail!("--anchor-weight comes from the checkpoint when resuming; leave it out");
+    }
     if args.resume && args.critic.is_some() {
         bail!("--critic comes from the checkpoint when resuming; leave it out");
     }
@@ -647,6 +666,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
                 line += &format!(
                     "  teacher {:.3} (ce {:.3})",
                     row.teacher_weight, row.teacher_cross_entropy
+                );
+            }
+            if row.anchor_weight > 0.0 {
+                line += &format!(
+                    "  anchor {:.3} (kl {:.4})",
+                    row.anchor_weight, row.anchor_kl
                 );
             }
             // A hidden bar (no terminal) drops println: print directly then.

@@ -744,6 +744,19 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
         net.tensors().map(<[f32]>::to_vec)
     };
     assert_eq!(tensors(&run.join("policy.onnx")), tensors(&shipped));
+    // Anchoring to the policy a run starts from; the anchor comes from the checkpoint.
+    let anchored = format!(
+        "--episodes 2 --force --anchor-weight 0.5 --init {}",
+        saved.display()
+    );
+    let o = train(&anchored);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = train("--episodes 3 --resume");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(column("anchor_weight"), [0.5; 3]);
+    let kl = column("anchor_kl");
+    assert!(kl.iter().all(|&k| k >= 0.0) && kl[2] > 0.0, "{kl:?}");
+    assert!(column("teacher_weight").iter().all(|&w| w == 0.0));
     let garbage = run.with_file_name("train_kickstart_garbage.onnx");
     std::fs::write(&garbage, b"not a model").unwrap();
     let garbage = format!("--episodes 1 --force --init {}", garbage.display());
@@ -783,6 +796,14 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
             "--value-norm comes from the checkpoint",
         ),
         (other_value_norm.as_str(), "leave out --value-norm"),
+        (
+            "--episodes 6 --resume --anchor-weight 1",
+            "--anchor-weight comes from the checkpoint",
+        ),
+        (
+            "--episodes 1 --force --anchor-weight=-1",
+            "`anchor_weight` = -1",
+        ),
         ("--episodes 1 --force --critic bogus", "`own` or `team`"),
     ] {
         let o = train(extra);

@@ -99,6 +99,9 @@ impl Trainer {
         ] {
             tensors.extend(named(prefix, net));
         }
+        if let Some(anchor) = &self.anchor {
+            tensors.extend(named("anchor", anchor));
+        }
         let state = State {
             mission: self.mission.clone(),
             vary: self.vary.clone(),
@@ -147,6 +150,10 @@ impl Trainer {
             read_net(&st, "value_adam_v", value, path)?,
             state.value_adam_steps,
         );
+        // Anchoring's policy, once PPO's first update has set it.
+        if t.ppo.anchor_weight > 0.0 && state.episodes_done > 0 {
+            t.anchor = Some(read_net(&st, "anchor", policy, path)?);
+        }
         t.rng = state.rng;
         t.value_stats = state.value_stats;
         t.episodes_done = state.episodes_done;

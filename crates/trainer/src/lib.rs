@@ -79,6 +79,13 @@ pub struct PpoConfig {
     /// training alone drifts away from it.
     #[serde(default)]
     pub teacher_min_uavs: u32,
+    /// Anchoring (off by default, docs/model.md §8): the weight of a distillation term,
+    /// KL(anchor || policy) of the move probabilities, in the updates whose kickstarting
+    /// weight is 0 (all of them without a teacher), the anchor being the policy as PPO
+    /// started ([`Trainer::anchor`]): a fine-tune aimed at one part of a scenario range then
+    /// keeps its moves on the rest.
+    #[serde(default)]
+    pub anchor_weight: f64,
     /// What the value net sees (the paper: the UAV's own observation).
     #[serde(default)]
     pub critic: Critic,
@@ -151,6 +158,7 @@ impl Default for PpoConfig {
             teacher_weight: 0.0,
             teacher_episodes: 0,
             teacher_min_uavs: 0,
+            anchor_weight: 0.0,
             critic: Critic::Own,
             widths: Widths::PAPER,
             value_norm: false,
@@ -239,6 +247,13 @@ impl PpoConfig {
                 "must be 0 without a teacher (teacher_weight > 0)",
             );
         }
+        if !(self.anchor_weight >= 0.0 && self.anchor_weight.is_finite()) {
+            return err(
+                "anchor_weight",
+                self.anchor_weight.to_string(),
+                "must be a finite number >= 0",
+            );
+        }
         if self.teacher_weight > 0.0 && self.teacher_episodes == 0 {
             return err(
                 "teacher_episodes",
@@ -318,6 +333,13 @@ pub struct UpdateStats {
     /// minibatches (0 when the weight is 0).
     #[serde(default)]
     pub teacher_cross_entropy: f64,
+    /// Anchoring weight of this update (0 where it is kickstarted or not anchored).
+    #[serde(default)]
+    pub anchor_weight: f64,
+    /// Mean KL(anchor || policy) of the move probabilities, over the policy minibatches (0
+    /// when the weight is 0).
+    #[serde(default)]
+    pub anchor_kl: f64,
     /// Environment transitions (UAV-steps) collected per second of this update.
     pub transitions_per_s: f64,
     /// Sample-gradients (both nets) per second of the optimisation phase.
@@ -354,6 +376,8 @@ pub struct Trainer {
     episodes_done: u64,
     buf: Rollout,
     teacher: Option<Box<dyn PolicyFactory + Send>>,
+    /// The policy as PPO started, while [`PpoConfig::anchor_weight`] is above 0.
+    anchor: Option<Net>,
 }
 
 /// Everything one update collects.
@@ -372,6 +396,10 @@ struct Rollout {
     labels: Vec<u8>,
     /// The kickstarting weight these labels carry (0, and no labels, without a teacher).
     teacher_weight: f64,
+    /// The anchor's move probabilities in each state (anchoring; empty without).
+    anchor_probs: Vec<f32>,
+    /// The anchoring weight they carry (0, and no probabilities, without anchoring).
+    anchor_weight: f64,
 }
 
 impl Rollout {
@@ -386,6 +414,8 @@ impl Rollout {
         self.logp.clear();
         self.labels.clear();
         self.teacher_weight = 0.0;
+        self.anchor_probs.clear();
+        self.anchor_weight = 0.0;
         self.rewards.resize(steps * b, 0.0);
     }
 
@@ -513,6 +543,7 @@ impl Trainer {
             episodes_done: 0,
             buf: Rollout::default(),
             teacher: None,
+            anchor: None,
         })
     }
 
@@ -520,6 +551,13 @@ impl Trainer {
     /// before the first update while [`PpoConfig::teacher_weight_at`] is above 0.
     pub fn set_teacher(&mut self, teacher: Box<dyn PolicyFactory + Send>) {
         self.teacher = Some(teacher);
+    }
+
+    /// The policy whose greedy moves anchoring keeps ([`PpoConfig::anchor_weight`]): the
+    /// policy as PPO's first update found it (after a warm start or an imitation phase),
+    /// carried by checkpoints; `None` without anchoring or before that update.
+    pub fn anchor(&self) -> Option<&Net> {
+        self.anchor.as_ref()
     }
 
     /// The value targets' running statistics (the default unless [`PpoConfig::value_norm`]).
@@ -541,6 +579,9 @@ impl Trainer {
     /// outer loop).
     pub fn update(&mut self) -> UpdateStats {
         let started = Instant::now();
+        if self.ppo.anchor_weight > 0.0 && self.anchor.is_none() {
+            self.anchor = Some(self.policy.clone());
+        }
         self.collect();
         let collected = started.elapsed().as_secs_f64();
         let n = self.buf.actions.len();
@@ -598,6 +639,13 @@ impl Trainer {
         } else {
             0.0
         };
+        // Where kickstarting leaves an update out, anchoring keeps the move probabilities of
+        // the policy as PPO started.
+        let anchor = self.anchor.as_ref().filter(|_| weight == 0.0);
+        if anchor.is_some() {
+            buf.anchor_weight = self.ppo.anchor_weight;
+        }
+        let mut anchor_ws = Workspace::default();
         let mut teachers = if weight > 0.0 {
             let factory = self
                 .teacher
@@ -619,6 +667,11 @@ impl Trainer {
                 buf.labels.extend(labels.iter().map(|a| a.index() as u8));
             }
             let obs = buf.obs.inputs().range(t * b, b);
+            if let Some(anchor) = anchor {
+                anchor.forward_inputs(obs, b, &mut anchor_ws);
+                softmax(anchor_ws.output(), ACTIONS, &mut probs);
+                buf.anchor_probs.extend_from_slice(&probs);
+            }
             self.policy.forward_inputs(obs, b, &mut ws);
             softmax(ws.output(), ACTIONS, &mut probs);
             for (i, p) in probs.chunks_exact(ACTIONS).enumerate() {
@@ -682,6 +735,7 @@ impl Trainer {
                     stats.clip_fraction += p.clipped;
                     stats.entropy += p.entropy;
                     stats.teacher_cross_entropy += p.teacher_ce;
+                    stats.anchor_kl += p.anchor_kl;
                     pol_batches += 1;
                     samples += idx.len();
                 }
@@ -698,6 +752,8 @@ impl Trainer {
         stats.entropy /= pb;
         stats.teacher_cross_entropy /= pb;
         stats.teacher_weight = self.buf.teacher_weight;
+        stats.anchor_kl /= pb;
+        stats.anchor_weight = self.buf.anchor_weight;
         stats.value_loss /= val_batches.max(1) as f64;
         stats
     }
@@ -784,6 +840,8 @@ struct PolicyStep {
     entropy: f64,
     /// Mean cross-entropy of the teacher's moves (0 without labels).
     teacher_ce: f64,
+    /// Mean KL(anchor || policy) (0 without the anchor's probabilities).
+    anchor_kl: f64,
 }
 
 /// One policy per UAV of every slot of `sim`, from `factory` (sample `e * M + i`).
@@ -805,6 +863,19 @@ pub(crate) fn add_cross_entropy(p: &[f32], action: usize, scale: f32, d_logits: 
         *d += scale * (pi - f32::from(u8::from(i == action)));
     }
     -p[action].max(f32::MIN_POSITIVE).ln()
+}
+
+/// Adds `scale` times the gradient of KL(q || p) with respect to the logits of `p`,
+/// `p_i - q_i`, to `d_logits`; returns KL(q || p).
+pub(crate) fn add_kl_to(p: &[f32], q: &[f32], scale: f32, d_logits: &mut [f32]) -> f32 {
+    let mut kl = 0.0;
+    for ((d, &pi), &qi) in d_logits.iter_mut().zip(p).zip(q) {
+        *d += scale * (pi - qi);
+        if qi > 0.0 {
+            kl += qi * (qi.ln() - pi.max(f32::MIN_POSITIVE).ln());
+        }
+    }
+    kl
 }
 
 impl Learner {
@@ -842,9 +913,12 @@ impl Learner {
             clipped: 0.0,
             entropy: 0.0,
             teacher_ce: 0.0,
+            anchor_kl: 0.0,
         };
-        // Above 0 only for a rollout that the teacher labelled (`Trainer::collect`).
+        // Above 0 only for a rollout that the teacher labelled, or the anchor
+        // (`Trainer::collect`).
         let w = buf.teacher_weight as f32;
+        let wa = buf.anchor_weight as f32;
         for (j, &k) in idx.iter().enumerate() {
             let p = &self.probs[j * ACTIONS..(j + 1) * ACTIONS];
             let d = &mut self.d_out[j * ACTIONS..(j + 1) * ACTIONS];
@@ -860,6 +934,10 @@ impl Learner {
             if w > 0.0 {
                 let ce = add_cross_entropy(p, buf.labels[k] as usize, w, d);
                 s.teacher_ce += f64::from(ce);
+            }
+            if wa > 0.0 {
+                let q = &buf.anchor_probs[k * ACTIONS..(k + 1) * ACTIONS];
+                s.anchor_kl += f64::from(add_kl_to(p, q, wa, d));
             }
             for di in d.iter_mut() {
                 *di *= inv;
@@ -879,6 +957,7 @@ impl Learner {
             clipped: s.clipped,
             entropy: s.entropy / nf,
             teacher_ce: s.teacher_ce / nf,
+            anchor_kl: s.anchor_kl / nf,
         }
     }
 

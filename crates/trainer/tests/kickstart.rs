@@ -1,5 +1,6 @@
 //! Kickstarting: during PPO the policy loss also pulls towards a teacher's moves, with a weight
-//! that falls linearly to 0; bad settings name their field.
+//! that falls linearly to 0; anchoring keeps the policy PPO started from where kickstarting
+//! does not pull; bad settings name their field.
 
 use argus_core::{
     Action, ActionSelection, AgentView, Mission, MissionConfig, Policy, PolicyFactory, Rng,
@@ -144,4 +145,163 @@ fn kickstarting_can_be_kept_to_the_many_uav_missions() {
         }
     }
     assert!(kicked > 0 && plain > 0, "{kicked} kickstarted, {plain} not");
+}
+
+/// Over the states of a seeded random walk: the share in which `a` and `b` pick the same
+/// greedy move, and the mean KL(a || b) of their move probabilities.
+fn compare_on_walk(a: &argus_nn::Net, b: &argus_nn::Net, mission: &MissionConfig) -> (f64, f64) {
+    use argus_nn::{softmax, Workspace, ACTIONS, IN_LEN};
+    use rand::{Rng as _, SeedableRng};
+    let mut m = Mission::new(mission.clone()).unwrap();
+    let uavs = mission.uavs as usize;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let (mut same, mut kl, mut n) = (0, 0.0, 0);
+    let mut obs = vec![0.0; uavs * IN_LEN];
+    let (mut pa, mut pb) = (vec![0.0; uavs * ACTIONS], vec![0.0; uavs * ACTIONS]);
+    let (mut wa, mut wb) = (Workspace::default(), Workspace::default());
+    let mut unused = Rng::seed_from_u64(0);
+    let mut greedy = |p: &[f32]| ActionSelection::Greedy.choose(p, &mut unused);
+    while !m.is_done() {
+        m.observe(&mut obs);
+        a.forward(&obs, uavs, &mut wa);
+        b.forward(&obs, uavs, &mut wb);
+        softmax(wa.output(), ACTIONS, &mut pa);
+        softmax(wb.output(), ACTIONS, &mut pb);
+        for (x, y) in pa.chunks(ACTIONS).zip(pb.chunks(ACTIONS)) {
+            same += usize::from(greedy(x) == greedy(y));
+            kl += x
+                .iter()
+                .zip(y)
+                .filter(|(&p, _)| p > 0.0)
+                .map(|(&p, &q)| f64::from(p) * (f64::from(p).ln() - f64::from(q.max(1e-30)).ln()))
+                .sum::<f64>();
+            n += 1;
+        }
+        let actions: Vec<Action> = (0..uavs)
+            .map(|_| Action::from_index(rng.random_range(0..9)).unwrap())
+            .collect();
+        m.step(&actions);
+    }
+    (same as f64 / n as f64, kl / n as f64)
+}
+
+fn anchored(weight: f64, episodes: u64) -> (MissionConfig, PpoConfig) {
+    let (m, p) = small();
+    let p = PpoConfig {
+        episodes,
+        lr_policy: 3e-3,
+        anchor_weight: weight,
+        ..p
+    };
+    (m, p)
+}
+
+#[test]
+fn anchoring_keeps_the_starting_policys_greedy_moves_and_plain_ppo_does_not() {
+    // A peaked policy to start from (a fresh net's moves are near uniform, its greedy move a
+    // tie-break): one kickstarted to stay.
+    let (m, p) = kickstarted(0.5, 1000, 6);
+    let mut t = Trainer::new(m.clone(), p).unwrap();
+    t.set_teacher(Box::new(stay));
+    while !t.is_done() {
+        t.update();
+    }
+    let start = t.policy.clone();
+    let eval = MissionConfig {
+        seed: 77,
+        steps: 60,
+        uavs: 3,
+        ..m
+    };
+    let mut drift = Vec::new();
+    for weight in [5.0, 0.0] {
+        let (m, p) = anchored(weight, 20);
+        let mut t = Trainer::new(m.clone(), p).unwrap();
+        t.start_policy_from(start.clone(), m.view_reach(), std::path::Path::new("start"))
+            .unwrap();
+        assert!(t.anchor().is_none(), "set by PPO's first update");
+        while !t.is_done() {
+            let s = t.update();
+            assert_eq!((s.teacher_weight, s.teacher_cross_entropy), (0.0, 0.0));
+            assert_eq!(s.anchor_weight, weight);
+            if weight > 0.0 {
+                assert!(s.anchor_kl > 0.0 && s.anchor_kl < 0.5, "{s:?}");
+            } else {
+                assert_eq!(s.anchor_kl, 0.0);
+            }
+        }
+        if weight > 0.0 {
+            assert_eq!(
+                t.anchor(),
+                Some(&start),
+                "the anchor is the starting policy"
+            );
+        } else {
+            assert!(t.anchor().is_none());
+        }
+        assert_ne!(t.policy, start, "trained");
+        drift.push(compare_on_walk(&start, &t.policy, &eval));
+    }
+    let ((agree, kl), (plain_agree, plain_kl)) = (drift[0], drift[1]);
+    assert!(
+        agree > 0.9 && kl < 0.3 && plain_kl > 5.0 * kl,
+        "anchored: greedy agreement {agree}, KL {kl}; plain PPO: {plain_agree}, KL {plain_kl}"
+    );
+}
+
+#[test]
+fn anchoring_takes_the_updates_kickstarting_leaves_and_survives_a_resume() {
+    use argus_trainer::scenarios::{self, Varied};
+    let (m, p) = kickstarted(1.0, 1000, 8);
+    let p = PpoConfig {
+        teacher_min_uavs: 3,
+        anchor_weight: 0.5,
+        ..p
+    };
+    let vary = vec![Varied::parse("7=2..4").unwrap()];
+    let mut t = Trainer::with_ranges(m.clone(), vary.clone(), p.clone()).unwrap();
+    t.set_teacher(Box::new(stay));
+    let (mut kicked, mut kept) = (0, 0);
+    let dir = std::env::temp_dir().join(format!("argus-anchor-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("checkpoint.safetensors");
+    for k in 0..p.episodes {
+        if k == 4 {
+            t.save(&path).unwrap();
+            let anchor = t.anchor().cloned();
+            t = Trainer::resume(&path, None).unwrap();
+            t.set_teacher(Box::new(stay));
+            assert_eq!(
+                t.anchor().cloned(),
+                anchor,
+                "the checkpoint carries the anchor"
+            );
+        }
+        let uavs = scenarios::draw(&m, &vary, p.seed, k).uavs;
+        let s = t.update();
+        if uavs >= 3 {
+            assert_eq!(s.teacher_weight, p.teacher_weight_at(k), "{uavs} UAVs");
+            assert_eq!((s.anchor_weight, s.anchor_kl), (0.0, 0.0));
+            kicked += 1;
+        } else {
+            assert_eq!((s.teacher_weight, s.teacher_cross_entropy), (0.0, 0.0));
+            assert_eq!(s.anchor_weight, 0.5, "{uavs} UAVs");
+            assert!(s.anchor_kl > 0.0, "{uavs} UAVs");
+            kept += 1;
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(
+        kicked > 0 && kept > 0,
+        "{kicked} kickstarted, {kept} anchored"
+    );
+}
+
+#[test]
+fn a_bad_anchoring_weight_names_its_field() {
+    for weight in [-0.5, f64::INFINITY, f64::NAN] {
+        let (m, p) = anchored(weight, 3);
+        let e = Trainer::new(m, p).err().expect("refused");
+        assert!(e.to_string().contains("`anchor_weight`"), "{e}");
+    }
 }
