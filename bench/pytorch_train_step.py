@@ -4,7 +4,9 @@ one PPO minibatch step, samples per second.
 --nets 1 times the policy net alone (forward, clipped surrogate, backward, Adam); --nets 2 times
 a whole PPO update of one minibatch as argus_trainer makes it: the policy step, then the value
 net's step (squared return error). --adam picks torch.optim.Adam's implementation (`fused` is
-PyTorch's fastest on CPU), --jit runs the nets through torch.jit.trace.
+PyTorch's fastest on CPU), --jit runs the nets through torch.jit.trace (absent from PyTorch
+2.16 on: the script then exits with status 3 and says so), --compile through torch.compile
+(its compilation happens in the warm-up steps, outside the timing).
 
 Run by `cargo bench -p argus_nn --bench training`, which tries every configuration, one process
 per run, and prints the best beside argus_nn.
@@ -12,6 +14,7 @@ Usage: python bench/pytorch_train_step.py --batch 64 --threads 2 --seconds 2 --a
 """
 import argparse
 import json
+import sys
 import time
 
 import torch
@@ -32,8 +35,12 @@ def main():
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--adam", choices=["foreach", "fused", "plain"], default="foreach")
     ap.add_argument("--jit", action="store_true")
+    ap.add_argument("--compile", action="store_true")
     ap.add_argument("--nets", type=int, choices=[1, 2], default=1)
     a = ap.parse_args()
+    if a.jit and not hasattr(torch.jit, "trace"):
+        print(f"torch {torch.__version__} has no torch.jit.trace", file=sys.stderr)
+        sys.exit(3)
     torch.set_num_threads(a.threads)
     torch.manual_seed(0)
     obs = torch.rand(a.batch, 4, 21, 21)
@@ -48,6 +55,8 @@ def main():
         opt = torch.optim.Adam(net.parameters(), lr=5e-5, **kind[a.adam])
         if a.jit:
             net = torch.jit.trace(net, obs)
+        if a.compile:
+            net = torch.compile(net)
         return net, opt
 
     policy, policy_opt = prepared(9)
@@ -80,7 +89,7 @@ def main():
         n += 1
     dt = (time.perf_counter() - start) / n
     print(json.dumps({"batch": a.batch, "threads": a.threads, "adam": a.adam, "jit": a.jit,
-                      "nets": a.nets, "ms_per_step": dt * 1e3, "samples_per_s": a.batch / dt,
+                      "compile": a.compile, "nets": a.nets, "ms_per_step": dt * 1e3, "samples_per_s": a.batch / dt,
                       "torch": torch.__version__}))
 
 

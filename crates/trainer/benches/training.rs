@@ -11,7 +11,8 @@
 //! [0, 1), actions uniform, advantages and returns standard normal, old log-probabilities
 //! ln(1/9), clip 0.1, no entropy term). Every figure is the median of `RUNS` timed runs; each
 //! PyTorch run is its own process, and every PyTorch configuration is tried (1 or 2 threads;
-//! Adam foreach, fused or plain; eager or `torch.jit.trace`), the best one reported.
+//! Adam foreach, fused or plain; eager, `torch.jit.trace` where this PyTorch has it, or
+//! `torch.compile` with fused Adam), the best one reported.
 //!
 //! `cargo bench -p argus_trainer --bench training` (PyTorch from `ARGUS_TORCH_PYTHON`, default
 //! `.venv-bench/bin/python`; `pip install torch` there first).
@@ -159,28 +160,42 @@ fn torch_ms_per_step(python: &str, batch: usize, nets: usize, config: &[&str]) -
     text[start..].split([',', '}']).next()?.trim().parse().ok()
 }
 
-/// Every PyTorch configuration's median over [`RUNS`] processes; the best and its name.
+/// Every PyTorch configuration's median over [`RUNS`] processes; the best and its name. A
+/// configuration this PyTorch cannot run (`torch.jit.trace` is gone from 2.16 on) is skipped;
+/// `torch.compile` is tried with fused Adam only (each process compiles for tens of seconds).
 fn best_torch(python: &str, batch: usize, nets: usize) -> Option<(f64, String)> {
     let mut best: Option<(f64, String)> = None;
     for threads in ["1", "2"] {
         for adam in ["fused", "foreach", "plain"] {
-            for jit in [false, true] {
+            for mode in ["eager", "jit", "compile"] {
+                if mode == "compile" && adam != "fused" {
+                    continue;
+                }
                 let mut config = vec!["--threads", threads, "--adam", adam];
-                if jit {
-                    config.push("--jit");
+                match mode {
+                    "jit" => config.push("--jit"),
+                    "compile" => config.push("--compile"),
+                    _ => {}
                 }
                 let mut times: Vec<f64> = (0..RUNS)
-                    .filter_map(|_| torch_ms_per_step(python, batch, nets, &config))
+                    .map_while(|_| torch_ms_per_step(python, batch, nets, &config))
                     .collect();
+                let name = format!(
+                    "{threads} thread(s), Adam {adam}{}",
+                    match mode {
+                        "jit" => ", jit.trace",
+                        "compile" => ", torch.compile",
+                        _ => "",
+                    }
+                );
                 if times.len() < RUNS {
-                    return best;
+                    eprintln!(
+                        "  PyTorch batch {batch}, {nets} net(s), {name}: skipped (it failed)"
+                    );
+                    continue;
                 }
                 times.sort_by(f64::total_cmp);
                 let median = times[RUNS / 2];
-                let name = format!(
-                    "{threads} thread(s), Adam {adam}{}",
-                    if jit { ", jit.trace" } else { "" }
-                );
                 eprintln!("  PyTorch batch {batch}, {nets} net(s), {name}: {median:.2} ms (runs {times:.2?})");
                 if best.as_ref().is_none_or(|(b, _)| median < *b) {
                     best = Some((median, name));
