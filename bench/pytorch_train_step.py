@@ -89,8 +89,8 @@ def main():
         n += 1
     dt = (time.perf_counter() - start) / n
     print(json.dumps({"batch": a.batch, "threads": a.threads, "adam": a.adam, "jit": a.jit,
-                      "compile": a.compile, "nets": a.nets, "ms_per_step": dt * 1e3, "samples_per_s": a.batch / dt,
-                      "torch": torch.__version__}))
+                      "compile": a.compile, "nets": a.nets, "ms_per_step": dt * 1e3,
+                      "samples_per_s": a.batch / dt, "torch": torch.__version__}))
 
 
 if __name__ == "__main__":

@@ -553,7 +553,7 @@ impl Trainer {
         self.teacher = Some(teacher);
     }
 
-    /// The policy whose greedy moves anchoring keeps ([`PpoConfig::anchor_weight`]): the
+    /// The policy whose move probabilities anchoring keeps ([`PpoConfig::anchor_weight`]): the
     /// policy as PPO's first update found it (after a warm start or an imitation phase),
     /// carried by checkpoints; `None` without anchoring or before that update.
     pub fn anchor(&self) -> Option<&Net> {

@@ -5,6 +5,7 @@
 use argus_core::{
     Action, ActionSelection, AgentView, Mission, MissionConfig, Policy, PolicyFactory, Rng,
 };
+use argus_trainer::scenarios::{self, Varied};
 use argus_trainer::{NetPolicyFactory, PpoConfig, Trainer};
 use std::sync::Arc;
 
@@ -119,10 +120,9 @@ fn bad_kickstarting_settings_name_their_field() {
     assert!(e.to_string().contains("`teacher_min_uavs` = 12"), "{e}");
 }
 
-#[test]
-fn kickstarting_can_be_kept_to_the_many_uav_missions() {
-    use argus_trainer::scenarios::{self, Varied};
-    let (m, p) = kickstarted(1.0, 1000, 8);
+/// `p` kickstarting only the missions of at least 3 UAVs, over missions of 2..4 UAVs: the
+/// ranges, the settings and a trainer whose teacher stays.
+fn kept_to_three_uavs(m: &MissionConfig, p: PpoConfig) -> (Vec<Varied>, PpoConfig, Trainer) {
     let p = PpoConfig {
         teacher_min_uavs: 3,
         ..p
@@ -130,6 +130,13 @@ fn kickstarting_can_be_kept_to_the_many_uav_missions() {
     let vary = vec![Varied::parse("7=2..4").unwrap()];
     let mut t = Trainer::with_ranges(m.clone(), vary.clone(), p.clone()).unwrap();
     t.set_teacher(Box::new(stay));
+    (vary, p, t)
+}
+
+#[test]
+fn kickstarting_can_be_kept_to_the_many_uav_missions() {
+    let (m, p) = kickstarted(1.0, 1000, 8);
+    let (vary, p, mut t) = kept_to_three_uavs(&m, p);
     let (mut kicked, mut plain) = (0, 0);
     for k in 0..p.episodes {
         let uavs = scenarios::draw(&m, &vary, p.seed, k).uavs;
@@ -251,16 +258,12 @@ fn anchoring_keeps_the_starting_policys_greedy_moves_and_plain_ppo_does_not() {
 
 #[test]
 fn anchoring_takes_the_updates_kickstarting_leaves_and_survives_a_resume() {
-    use argus_trainer::scenarios::{self, Varied};
     let (m, p) = kickstarted(1.0, 1000, 8);
     let p = PpoConfig {
-        teacher_min_uavs: 3,
         anchor_weight: 0.5,
         ..p
     };
-    let vary = vec![Varied::parse("7=2..4").unwrap()];
-    let mut t = Trainer::with_ranges(m.clone(), vary.clone(), p.clone()).unwrap();
-    t.set_teacher(Box::new(stay));
+    let (vary, p, mut t) = kept_to_three_uavs(&m, p);
     let (mut kicked, mut kept) = (0, 0);
     let dir = std::env::temp_dir().join(format!("argus-anchor-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -269,6 +272,7 @@ fn anchoring_takes_the_updates_kickstarting_leaves_and_survives_a_resume() {
         if k == 4 {
             t.save(&path).unwrap();
             let anchor = t.anchor().cloned();
+            assert!(anchor.is_some(), "set by the first update");
             t = Trainer::resume(&path, None).unwrap();
             t.set_teacher(Box::new(stay));
             assert_eq!(
