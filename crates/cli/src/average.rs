@@ -1,7 +1,8 @@
 //! `argus average`: the weight average of several checkpoints of one training run (stochastic
 //! weight averaging along the run), or with `--across-seeds` of runs that differ only in their
-//! training seed (a model soup of fine-tunes from one start), written as a checkpoint that
-//! `argus select` scores and `argus export` exports like any other.
+//! training seed (a model soup of fine-tunes from one start), optionally interpolated towards
+//! the policy an anchored fine-tune started from (`--anchor-share`), written as a checkpoint
+//! that `argus select` scores and `argus export` exports like any other.
 
 use anyhow::{bail, Context, Result};
 use argus_nn::Net;
@@ -13,7 +14,7 @@ use std::path::PathBuf;
 #[derive(Args, Debug)]
 pub struct AverageArgs {
     /// Checkpoints to average (two or more, of one run: the same mission, ranges and PPO
-    /// settings).
+    /// settings; one is enough with --anchor-share).
     #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
     pub checkpoints: Vec<PathBuf>,
     /// The averaged checkpoint written. It carries the last checkpoint's episode count,
@@ -29,13 +30,27 @@ pub struct AverageArgs {
     /// carries the last checkpoint's seed.
     #[arg(long)]
     pub across_seeds: bool,
+    /// Share S of the anchor in the policy written: (1 - S) times the checkpoints' mean plus
+    /// S times the anchor they carry, the policy their anchored fine-tune
+    /// (`--anchor-weight`) started from (a weight-space ensemble of a fine-tune and its
+    /// start). The value net is the checkpoints' mean. 0, the default: no anchor.
+    #[arg(long, default_value_t = 0.0)]
+    pub anchor_share: f64,
 }
 
 /// Runs `argus average`.
 pub fn run(args: &AverageArgs) -> Result<()> {
-    if args.checkpoints.len() < 2 {
+    if !(0.0..1.0).contains(&args.anchor_share) {
         bail!(
-            "--checkpoints names {} checkpoint(s); averaging needs at least 2",
+            "--anchor-share {}: must be in [0, 1) (the anchor's share of the policy)",
+            args.anchor_share
+        );
+    }
+    let least = if args.anchor_share > 0.0 { 1 } else { 2 };
+    if args.checkpoints.len() < least {
+        bail!(
+            "--checkpoints names {} checkpoint(s); averaging needs at least 2 (1 with \
+             --anchor-share)",
             args.checkpoints.len()
         );
     }
@@ -79,8 +94,31 @@ pub fn run(args: &AverageArgs) -> Result<()> {
     }
     let policies: Vec<&Net> = trainers.iter().map(|t| &t.policy).collect();
     let values: Vec<&Net> = trainers.iter().map(|t| &t.value).collect();
-    let policy = Net::mean(&policies).expect("one run's nets share their shapes");
+    let mut policy = Net::mean(&policies).expect("one run's nets share their shapes");
     let value = Net::mean(&values).expect("one run's nets share their shapes");
+    if args.anchor_share > 0.0 {
+        // Fine-tunes of one start carry one anchor.
+        let Some(anchor) = first.anchor() else {
+            bail!(
+                "{} carries no anchor (it was not trained with --anchor-weight); \
+                 --anchor-share needs one",
+                args.checkpoints[0].display()
+            );
+        };
+        for (t, path) in trainers.iter().zip(&args.checkpoints).skip(1) {
+            if t.anchor() != Some(anchor) {
+                bail!(
+                    "{} carries another anchor than {}: --anchor-share takes fine-tunes of one \
+                     start",
+                    path.display(),
+                    args.checkpoints[0].display()
+                );
+            }
+        }
+        let s = args.anchor_share as f32;
+        policy = Net::weighted_sum(&[(&policy, 1.0 - s), (anchor, s)])
+            .expect("an anchor has its policy's shapes");
+    }
     let episodes: Vec<String> = trainers
         .iter()
         .map(|t| t.episodes_done().to_string())
@@ -89,8 +127,13 @@ pub fn run(args: &AverageArgs) -> Result<()> {
     out.policy = policy;
     out.value = value;
     out.save(&args.out)?;
+    let with_anchor = if args.anchor_share > 0.0 {
+        format!(", {} of the way to their anchor", args.anchor_share)
+    } else {
+        String::new()
+    };
     println!(
-        "wrote {}: the mean of the checkpoints at {} episodes",
+        "wrote {}: the mean of the checkpoints at {} episodes{with_anchor}",
         args.out.display(),
         episodes.join(", ")
     );

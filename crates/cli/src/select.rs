@@ -57,7 +57,7 @@ fn choose(scored: &[Scored]) -> Option<&Scored> {
 }
 
 /// Runs `argus select`: prints every checkpoint's score, writes `RUN/select.csv` and
-/// `RUN/select_points.csv`.
+/// `RUN/select_points.csv` (the baselines' rows, then each checkpoint's, named by its file).
 pub fn run(args: &SelectArgs) -> Result<()> {
     let last = args.first_seed.saturating_add(u64::from(args.episodes));
     if args.first_seed < LOWEST_VALIDATION_SEED || last > TRAIN_SEED_OFFSET {
@@ -91,13 +91,18 @@ pub fn run(args: &SelectArgs) -> Result<()> {
                 validation.insert(v)
             }
         };
-        let (rows, margin) = v.measure(&trainer.policy, trainer.episodes_done())?;
+        let (mut rows, margin) = v.measure(&trainer.policy, trainer.episodes_done())?;
         let points_ahead = v.points_ahead(&rows);
         let points_all_three = v.points_all_three(&rows);
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
+        // Checkpoints of one run, or of several, can share an episode count: the points
+        // name the checkpoint they measured.
+        for r in &mut rows {
+            r.policy.clone_from(&name);
+        }
         println!(
             "{name}: {} episodes, mean eta margin {margin:+.4}, eta ahead at {points_ahead} of 20 \
              points, all three targets at {points_all_three}",

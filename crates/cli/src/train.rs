@@ -155,6 +155,11 @@ pub struct TrainArgs {
     /// the many-UAV missions of `--vary sweeps`.
     #[arg(long, default_value_t = 0)]
     pub kickstart_min_uavs: u32,
+    /// Kickstart only the missions whose value of this swept parameter lies in the range
+    /// (repeatable: any of them; none, the default: all), such as `10=15..20`, the long
+    /// communication ranges of `--vary sweeps`. Keys and ranges as --vary.
+    #[arg(long, value_name = "KEY=LO..HI", value_parser = parse_scope)]
+    pub kickstart_scope: Vec<Varied>,
     /// Anchoring (0, the default: off): in the updates kickstarting leaves out (every update
     /// without --kickstart), the policy loss also adds this weight times KL(anchor ||
     /// policy), the anchor being the policy as PPO started (its --init), so that a fine-tune
@@ -232,6 +237,11 @@ fn parse_vary(text: &str) -> Result<Vec<Varied>, String> {
         .map_err(|e| e.to_string())
 }
 
+fn parse_scope(text: &str) -> Result<Varied, String> {
+    Varied::parse(text)
+        .map_err(|e| format!("invalid --kickstart-scope `{}`: {}", e.given, e.reason))
+}
+
 /// The best validation so far (`best.json` beside `best.safetensors`).
 #[derive(Serialize, Deserialize, Debug, Clone)]
 struct Best {
@@ -268,6 +278,7 @@ fn ppo_config(a: &TrainArgs, init: Option<Widths>) -> PpoConfig {
         },
         teacher_episodes: a.kickstart_episodes,
         teacher_min_uavs: a.kickstart_min_uavs,
+        teacher_scope: a.kickstart_scope.clone(),
         anchor_weight: a.anchor_weight,
         critic: a.critic.unwrap_or_default(),
         widths: Widths {
@@ -489,6 +500,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     }
     if args.resume && args.kickstart.is_some() {
         bail!("--kickstart comes from the checkpoint when resuming; leave it out");
+    }
+    if args.resume && (args.kickstart_min_uavs != 0 || !args.kickstart_scope.is_empty()) {
+        bail!(
+            "--kickstart-min-uavs and --kickstart-scope come from the checkpoint when resuming; \
+             leave them out"
+        );
     }
     if args.resume && args.anchor_weight != 0.0 {
         bail!("--anchor-weight comes from the checkpoint when resuming; leave it out");

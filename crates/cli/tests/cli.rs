@@ -549,6 +549,11 @@ fn train_across_ranges_validates_every_sweep_point_and_keeps_the_best() {
     }
     // Another block of validation seeds plays other episodes; seeds off the block are refused.
     let points = std::fs::read_to_string(run.join("select_points.csv")).unwrap();
+    // Each checkpoint's points carry its name: checkpoint-3 and checkpoint share 3 episodes.
+    for name in ["checkpoint-3.safetensors", "checkpoint.safetensors"] {
+        let named = points.lines().filter(|l| l.split(',').nth(3) == Some(name));
+        assert_eq!(named.count(), 20, "{name}: {points}");
+    }
     let o = argus(&[
         "select",
         "--run",
@@ -787,6 +792,22 @@ fn train_kickstarts_from_a_baseline_and_resumes_with_it() {
             "`teacher_episodes` = 0",
         ),
         (
+            "--episodes 6 --resume --kickstart-scope 10=15..20",
+            "--kickstart-scope come from the checkpoint",
+        ),
+        (
+            "--episodes 2 --force --kickstart pamts --kickstart-scope 10=20..15",
+            "invalid --kickstart-scope `10=20..15`: lo 20 must be <= hi 15",
+        ),
+        (
+            "--episodes 2 --force --kickstart pamts --kickstart-scope loss=0..80",
+            "must be one of 7 (uavs)",
+        ),
+        (
+            "--episodes 2 --force --kickstart-scope 7=12..20",
+            "`teacher_scope` = 7=12..20",
+        ),
+        (
             "--episodes 6 --resume --critic team",
             "--critic comes from the checkpoint",
         ),
@@ -1016,6 +1037,84 @@ fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
     std::fs::remove_dir_all(&base).unwrap();
 }
 
+#[test]
+fn average_moves_a_fine_tune_towards_the_anchor_it_carries() {
+    let base = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("average_anchor");
+    let _ = std::fs::remove_dir_all(&base);
+    let train = |name: &str, seed: &str, anchor: &str| {
+        let dir = base.join(name);
+        let mut args = words(
+            "train --episodes 2 --log-every 2 --checkpoint-every 2 --set steps=10 --set uavs=2 \
+             --eval-episodes 1 --validate-every 0",
+        );
+        args.extend([
+            "--anchor-weight",
+            anchor,
+            "--train-seed",
+            seed,
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        let o = argus(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        dir.join("checkpoint.safetensors")
+            .to_str()
+            .unwrap()
+            .to_owned()
+    };
+    let (a, b, plain) = (
+        train("a", "0", "1"),
+        train("b", "9", "1"),
+        train("c", "0", "0"),
+    );
+    let out = base.join("wise.safetensors");
+    let average = |list: &str, share: &str| {
+        argus(&[
+            "average",
+            "--checkpoints",
+            list,
+            "--anchor-share",
+            share,
+            "--across-seeds",
+            "--force",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let o = average(&a, "0.25");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = |p: &str| argus_trainer::Trainer::resume(std::path::Path::new(p), None).unwrap();
+    let (tuned, moved) = (t(&a), t(out.to_str().unwrap()));
+    let anchor = tuned.anchor().expect("an anchored run carries its anchor");
+    assert_eq!(
+        moved.value, tuned.value,
+        "the value net is the checkpoints' mean"
+    );
+    for ((m, x), q) in moved
+        .policy
+        .tensors()
+        .into_iter()
+        .zip(tuned.policy.tensors())
+        .zip(anchor.tensors())
+    {
+        assert_ne!(x, q, "the fine-tune moved from its anchor");
+        for ((m, x), q) in m.iter().zip(x).zip(q) {
+            assert!((m - (0.75 * x + 0.25 * q)).abs() <= 1e-6 * (1.0 + x.abs() + q.abs()));
+        }
+    }
+    for (list, share, needle) in [
+        (a.clone(), "1", "--anchor-share 1: must be in [0, 1)"),
+        (a.clone(), "1.5", "--anchor-share 1.5: must be in [0, 1)"),
+        (a.clone(), "0", "needs at least 2 (1 with --anchor-share)"),
+        (plain.clone(), "0.5", "carries no anchor"),
+        (format!("{a},{b}"), "0.5", "carries another anchor"),
+    ] {
+        let o = average(&list, share);
+        assert!(!o.status.success(), "{list} at {share} accepted");
+        assert!(stderr(&o).contains(needle), "{list}: {}", stderr(&o));
+    }
+    std::fs::remove_dir_all(&base).unwrap();
+}
 #[test]
 fn compare_counts_the_points_where_the_policy_beats_the_best_baseline() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("compare");

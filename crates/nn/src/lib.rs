@@ -288,25 +288,28 @@ impl Net {
     /// The element-wise mean of `nets` (weight averaging along a training run); `None` when
     /// `nets` is empty or their shapes differ.
     pub fn mean(nets: &[&Net]) -> Option<Net> {
-        let first = nets.first()?;
+        let share = 1.0 / nets.len() as f32;
+        let weighted: Vec<(&Net, f32)> = nets.iter().map(|&n| (n, share)).collect();
+        Net::weighted_sum(&weighted)
+    }
+
+    /// The element-wise sum of each net times its weight (with weights summing to 1, a
+    /// weighted mean: a net interpolated towards another); `None` when `nets` is empty or
+    /// their shapes differ.
+    pub fn weighted_sum(nets: &[(&Net, f32)]) -> Option<Net> {
+        let (first, _) = nets.first()?;
         if nets
             .iter()
-            .any(|n| n.out != first.out || n.widths != first.widths)
+            .any(|(n, _)| n.out != first.out || n.widths != first.widths)
         {
             return None;
         }
         let mut sum = first.zeros_like();
-        for n in nets {
+        for &(n, w) in nets {
             for (acc, t) in sum.tensors_mut().into_iter().zip(n.tensors()) {
                 for (a, &v) in acc.iter_mut().zip(t) {
-                    *a += v;
+                    *a += w * v;
                 }
-            }
-        }
-        let k = nets.len() as f32;
-        for t in sum.tensors_mut() {
-            for a in t.iter_mut() {
-                *a /= k;
             }
         }
         Some(sum)
@@ -1155,6 +1158,18 @@ mod tests {
         }
         assert_eq!(Net::mean(&[&a]).unwrap(), a);
         assert!(Net::mean(&[]).is_none());
+        let near_b = Net::weighted_sum(&[(&a, 0.25), (&b, 0.75)]).unwrap();
+        for ((tm, ta), tb) in near_b
+            .tensors()
+            .into_iter()
+            .zip(a.tensors())
+            .zip(b.tensors())
+        {
+            for ((&x, &p), &q) in tm.iter().zip(ta).zip(tb) {
+                assert!((x - (0.25 * p + 0.75 * q)).abs() < 1e-6);
+            }
+        }
+        assert!(Net::weighted_sum(&[(&a, 1.0), (&Net::zeros(w, 1), 0.0)]).is_none());
         assert!(
             Net::mean(&[&a, &Net::zeros(w, 1)]).is_none(),
             "output sizes differ"

@@ -79,6 +79,12 @@ pub struct PpoConfig {
     /// training alone drifts away from it.
     #[serde(default)]
     pub teacher_min_uavs: u32,
+    /// Kickstart only the missions whose value of one of these swept parameters lies in its
+    /// range (any of them; empty, the default: every mission), such as `--vary sweeps`' long
+    /// communication ranges beside its many-UAV missions. Applies together with
+    /// [`PpoConfig::teacher_min_uavs`].
+    #[serde(default)]
+    pub teacher_scope: Vec<Varied>,
     /// Anchoring (off by default, docs/model.md §8): the weight of a distillation term,
     /// KL(anchor || policy) of the move probabilities, in the updates whose kickstarting
     /// weight is 0 (all of them without a teacher), the anchor being the policy as PPO
@@ -158,6 +164,7 @@ impl Default for PpoConfig {
             teacher_weight: 0.0,
             teacher_episodes: 0,
             teacher_min_uavs: 0,
+            teacher_scope: Vec::new(),
             anchor_weight: 0.0,
             critic: Critic::Own,
             widths: Widths::PAPER,
@@ -247,6 +254,24 @@ impl PpoConfig {
                 "must be 0 without a teacher (teacher_weight > 0)",
             );
         }
+        if let Some(scope) = self.teacher_scope.first() {
+            if self.teacher_weight == 0.0 {
+                return err(
+                    "teacher_scope",
+                    format!("{}={}..{}", scope.figure, scope.lo, scope.hi),
+                    "must be empty without a teacher (teacher_weight > 0)",
+                );
+            }
+        }
+        for scope in &self.teacher_scope {
+            if let Err(reason) = scope.sweep().and_then(|_| scope.ordered()) {
+                return err(
+                    "teacher_scope",
+                    format!("{}={}..{}", scope.figure, scope.lo, scope.hi),
+                    &reason,
+                );
+            }
+        }
         if !(self.anchor_weight >= 0.0 && self.anchor_weight.is_finite()) {
             return err(
                 "anchor_weight",
@@ -262,6 +287,14 @@ impl PpoConfig {
             );
         }
         Ok(())
+    }
+
+    /// Whether kickstarting applies to `mission` ([`PpoConfig::teacher_min_uavs`] and
+    /// [`PpoConfig::teacher_scope`]); its weight is [`PpoConfig::teacher_weight_at`].
+    pub fn kickstarts(&self, mission: &MissionConfig) -> bool {
+        mission.uavs >= self.teacher_min_uavs
+            && (self.teacher_scope.is_empty()
+                || self.teacher_scope.iter().any(|s| s.contains(mission)))
     }
 
     /// The kickstarting weight of the update that starts after `episodes_done` PPO episodes:
@@ -634,7 +667,7 @@ impl Trainer {
         let steps = self.sim.config().steps as usize;
         let buf = &mut self.buf;
         buf.start(&self.sim, steps, b, self.ppo.critic);
-        let weight = if self.sim.config().uavs >= self.ppo.teacher_min_uavs {
+        let weight = if self.ppo.kickstarts(self.sim.config()) {
             self.ppo.teacher_weight_at(self.episodes_done)
         } else {
             0.0

@@ -85,13 +85,26 @@ impl Varied {
         }
     }
 
+    /// Checks that `lo <= hi`.
+    pub fn ordered(&self) -> Result<(), String> {
+        if self.lo > self.hi {
+            return Err(format!("lo {} must be <= hi {}", self.lo, self.hi));
+        }
+        Ok(())
+    }
+
+    /// Whether `mission`'s value of the swept parameter lies in `[lo, hi]`: setting it to
+    /// one of those values leaves the mission as it is (false for an unknown family).
+    pub fn contains(&self, mission: &MissionConfig) -> bool {
+        self.sweep()
+            .is_ok_and(|f| (self.lo..=self.hi).any(|v| f.configure(mission, v) == *mission))
+    }
+
     /// Checks that the family exists, that `lo <= hi`, and that both ends give a valid
     /// mission on `base`.
     pub fn validate(&self, base: &MissionConfig) -> Result<(), String> {
         let f = self.sweep()?;
-        if self.lo > self.hi {
-            return Err(format!("lo {} must be <= hi {}", self.lo, self.hi));
-        }
+        self.ordered()?;
         for v in [self.lo, self.hi] {
             f.configure(base, v)
                 .validate()
@@ -194,5 +207,33 @@ mod tests {
             "the trainer's seed changes the draws"
         );
         assert_eq!(draw(&base, &[], 3, 7).seed, base.seed + 7);
+    }
+
+    #[test]
+    fn a_range_contains_the_missions_whose_swept_value_lies_in_it() {
+        let base = MissionConfig::default();
+        let long = Varied::parse("10=15..20").unwrap();
+        let many = Varied::parse("7=12..20").unwrap();
+        let side = Varied::parse("9=100..125").unwrap();
+        for (value, inside) in [(14, false), (15, true), (20, true), (0, false)] {
+            let m = figure("10").unwrap().configure(&base, value);
+            assert_eq!(long.contains(&m), inside, "d_c = {value}");
+            assert!(!many.contains(&m), "d_c = {value} keeps M = {}", m.uavs);
+        }
+        for (value, inside) in [(11, false), (12, true), (20, true)] {
+            let m = figure("7").unwrap().configure(&base, value);
+            assert_eq!(many.contains(&m), inside, "M = {value}");
+        }
+        let m = figure("9").unwrap().configure(&base, 100);
+        assert!(side.contains(&m));
+        let oblong = MissionConfig {
+            grid_width: 110,
+            ..m.clone()
+        };
+        assert!(!side.contains(&oblong), "a grid side sets both sides");
+        assert!(!long.contains(&MissionConfig {
+            comm_range: 15.5,
+            ..base
+        }));
     }
 }

@@ -118,6 +118,80 @@ fn bad_kickstarting_settings_name_their_field() {
     };
     let e = Trainer::new(m, p).err().expect("refused");
     assert!(e.to_string().contains("`teacher_min_uavs` = 12"), "{e}");
+    for (weight, scope, needle) in [
+        (
+            0.0,
+            "10=15..20",
+            "`teacher_scope` = 10=15..20: must be empty without a teacher",
+        ),
+        (
+            1.0,
+            "loss=0..80",
+            "`teacher_scope` = loss=0..80: figure `loss`",
+        ),
+        (
+            1.0,
+            "10=20..15",
+            "`teacher_scope` = 10=20..15: lo 20 must be <= hi 15",
+        ),
+    ] {
+        let (figure, range) = scope.split_once('=').unwrap();
+        let (lo, hi) = range.split_once("..").unwrap();
+        let (m, p) = kickstarted(weight, 10, 3);
+        let p = PpoConfig {
+            teacher_scope: vec![Varied {
+                figure: figure.into(),
+                lo: lo.parse().unwrap(),
+                hi: hi.parse().unwrap(),
+            }],
+            ..p
+        };
+        let e = Trainer::new(m, p).err().expect("refused");
+        assert!(e.to_string().contains(needle), "{e}");
+    }
+}
+
+#[test]
+fn kickstarting_can_be_kept_to_parts_of_several_ranges() {
+    let (m, p) = kickstarted(1.0, 1000, 16);
+    let m = MissionConfig {
+        comm_range: 1.0,
+        ..m
+    };
+    let p = PpoConfig {
+        teacher_scope: vec![
+            Varied::parse("10=3..4").unwrap(),
+            Varied::parse("7=3..3").unwrap(),
+        ],
+        ..p
+    };
+    let vary = vec![
+        Varied::parse("7=2..3").unwrap(),
+        Varied::parse("10=0..4").unwrap(),
+    ];
+    let mut t = Trainer::with_ranges(m.clone(), vary.clone(), p.clone()).unwrap();
+    t.set_teacher(Box::new(stay));
+    let (mut long, mut many, mut plain) = (0, 0, 0);
+    for k in 0..p.episodes {
+        let mission = scenarios::draw(&m, &vary, p.seed, k);
+        let inside = mission.comm_range >= 3.0 || mission.uavs == 3;
+        assert_eq!(p.kickstarts(&mission), inside, "{mission:?}");
+        let s = t.update();
+        let what = format!("M = {}, d_c = {}", mission.uavs, mission.comm_range);
+        if inside {
+            assert_eq!(s.teacher_weight, p.teacher_weight_at(k), "{what}");
+            assert!(s.teacher_cross_entropy > 0.0, "{what}");
+            if mission.uavs == 3 {
+                many += 1;
+            } else {
+                long += 1;
+            }
+        } else {
+            assert_eq!(s.teacher_weight, 0.0, "{what}");
+            plain += 1;
+        }
+    }
+    assert!(long > 0 && many > 0 && plain > 0, "{long}, {many}, {plain}");
 }
 
 /// `p` kickstarting only the missions of at least 3 UAVs, over missions of 2..4 UAVs: the
