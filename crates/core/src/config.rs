@@ -196,7 +196,9 @@ pub struct ConfigError {
     pub allowed: String,
 }
 
-fn check<T: std::fmt::Display>(
+/// `Err` naming `field`, `value` and what is allowed unless `ok`. The value is shown as Rust
+/// reads it back (`1e300`, not three hundred digits; `NaN`; `2.0`).
+fn check<T: std::fmt::Debug>(
     ok: bool,
     field: &'static str,
     value: T,
@@ -207,7 +209,7 @@ fn check<T: std::fmt::Display>(
     } else {
         Err(ConfigError {
             field,
-            value: value.to_string(),
+            value: format!("{value:?}"),
             allowed: allowed(),
         })
     }
@@ -411,6 +413,16 @@ mod tests {
     #[test]
     fn defaults_are_valid() {
         MissionConfig::default().validate().unwrap();
+    }
+
+    #[test]
+    fn bad_values_are_shown_as_written() {
+        let shown = |f: fn(&mut MissionConfig)| err(f).to_string();
+        assert!(shown(|c| c.sensing_range = 1e300)
+            .contains("`sensing_range` = 1e300: must be in (0, 50]"));
+        assert!(shown(|c| c.comm_range = f64::NAN).contains("`comm_range` = NaN:"));
+        assert!(shown(|c| c.link_loss = 2.0).contains("`link_loss` = 2.0: must be in [0, 1]"));
+        assert!(shown(|c| c.crop = 20).contains("`crop` = 20: must be odd"));
     }
 
     #[test]

@@ -199,37 +199,41 @@ impl PpoConfig {
             return err("envs", self.envs.to_string(), "must be >= 1");
         }
         if !(0.0..=1.0).contains(&self.gamma) {
-            return err("gamma", self.gamma.to_string(), "must be in [0, 1]");
+            return err("gamma", format!("{:?}", self.gamma), "must be in [0, 1]");
         }
         if !(0.0..=1.0).contains(&self.gae_lambda) {
             return err(
                 "gae_lambda",
-                self.gae_lambda.to_string(),
+                format!("{:?}", self.gae_lambda),
                 "must be in [0, 1]",
             );
         }
         if !(self.clip > 0.0 && self.clip < 1.0) {
-            return err("clip", self.clip.to_string(), "must be in (0, 1)");
+            return err("clip", format!("{:?}", self.clip), "must be in (0, 1)");
         }
         if !(self.lr_policy > 0.0 && self.lr_policy.is_finite()) {
-            return err("lr_policy", self.lr_policy.to_string(), "must be > 0");
+            return err("lr_policy", format!("{:?}", self.lr_policy), "must be > 0");
         }
         if !(self.lr_value > 0.0 && self.lr_value.is_finite()) {
-            return err("lr_value", self.lr_value.to_string(), "must be > 0");
+            return err("lr_value", format!("{:?}", self.lr_value), "must be > 0");
         }
         if self.minibatch == 0 {
             return err("minibatch", self.minibatch.to_string(), "must be >= 1");
         }
         if !(self.entropy >= 0.0 && self.entropy.is_finite()) {
-            return err("entropy", self.entropy.to_string(), "must be >= 0");
+            return err("entropy", format!("{:?}", self.entropy), "must be >= 0");
         }
         if !(self.reward_scale > 0.0 && self.reward_scale.is_finite()) {
-            return err("reward_scale", self.reward_scale.to_string(), "must be > 0");
+            return err(
+                "reward_scale",
+                format!("{:?}", self.reward_scale),
+                "must be > 0",
+            );
         }
         if !(self.teacher_weight >= 0.0 && self.teacher_weight.is_finite()) {
             return err(
                 "teacher_weight",
-                self.teacher_weight.to_string(),
+                format!("{:?}", self.teacher_weight),
                 "must be a finite number >= 0",
             );
         }
@@ -275,7 +279,7 @@ impl PpoConfig {
         if !(self.anchor_weight >= 0.0 && self.anchor_weight.is_finite()) {
             return err(
                 "anchor_weight",
-                self.anchor_weight.to_string(),
+                format!("{:?}", self.anchor_weight),
                 "must be a finite number >= 0",
             );
         }
