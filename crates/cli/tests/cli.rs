@@ -19,6 +19,15 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// Runs `argus train` with the words of `flags`, then `extra`, into `dir`; asserts success.
+fn train_into(dir: &Path, flags: &str, extra: &[&str]) {
+    let mut args = words(flags);
+    args.extend_from_slice(extra);
+    args.extend(["--out", dir.to_str().unwrap()]);
+    let o = argus(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
 /// Runs `argus eval` with `sets` and expects a failure whose message names `field`.
 fn rejects(sets: &[&str], field: &str) {
     let mut args = vec!["eval", "--policy", "random", "--episodes", "1"];
@@ -900,21 +909,13 @@ fn average_writes_a_checkpoint_of_the_mean_weights_of_one_run() {
     let _ = std::fs::remove_dir_all(&base);
     let train = |name: &str, uavs: &str, seed: &str| {
         let dir = base.join(name);
-        let mut args = words(
+        let set = format!("uavs={uavs}");
+        train_into(
+            &dir,
             "train --episodes 2 --log-every 1 --checkpoint-every 1 --keep-every 1 --set steps=10 \
              --eval-episodes 1 --validate-every 0",
+            &["--set", &set, "--train-seed", seed],
         );
-        let set = format!("uavs={uavs}");
-        args.extend([
-            "--set",
-            &set,
-            "--train-seed",
-            seed,
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
-        let o = argus(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
         dir
     };
     let (a, b) = (train("a", "2", "0"), train("b", "3", "0"));
@@ -1043,20 +1044,12 @@ fn average_moves_a_fine_tune_towards_the_anchor_it_carries() {
     let _ = std::fs::remove_dir_all(&base);
     let train = |name: &str, seed: &str, anchor: &str| {
         let dir = base.join(name);
-        let mut args = words(
+        train_into(
+            &dir,
             "train --episodes 2 --log-every 2 --checkpoint-every 2 --set steps=10 --set uavs=2 \
              --eval-episodes 1 --validate-every 0",
+            &["--anchor-weight", anchor, "--train-seed", seed],
         );
-        args.extend([
-            "--anchor-weight",
-            anchor,
-            "--train-seed",
-            seed,
-            "--out",
-            dir.to_str().unwrap(),
-        ]);
-        let o = argus(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
         dir.join("checkpoint.safetensors")
             .to_str()
             .unwrap()
