@@ -195,45 +195,40 @@ impl PpoConfig {
                 allowed: allowed.to_owned(),
             })
         };
+        // A number is shown as Rust reads it back (`1e300`, not three hundred digits; `NaN`).
+        let bad_number =
+            |field, value: f64, allowed: &str| err(field, format!("{value:?}"), allowed);
         if self.envs == 0 {
             return err("envs", self.envs.to_string(), "must be >= 1");
         }
         if !(0.0..=1.0).contains(&self.gamma) {
-            return err("gamma", format!("{:?}", self.gamma), "must be in [0, 1]");
+            return bad_number("gamma", self.gamma, "must be in [0, 1]");
         }
         if !(0.0..=1.0).contains(&self.gae_lambda) {
-            return err(
-                "gae_lambda",
-                format!("{:?}", self.gae_lambda),
-                "must be in [0, 1]",
-            );
+            return bad_number("gae_lambda", self.gae_lambda, "must be in [0, 1]");
         }
         if !(self.clip > 0.0 && self.clip < 1.0) {
-            return err("clip", format!("{:?}", self.clip), "must be in (0, 1)");
+            return bad_number("clip", self.clip, "must be in (0, 1)");
         }
         if !(self.lr_policy > 0.0 && self.lr_policy.is_finite()) {
-            return err("lr_policy", format!("{:?}", self.lr_policy), "must be > 0");
+            return bad_number("lr_policy", self.lr_policy, "must be > 0");
         }
         if !(self.lr_value > 0.0 && self.lr_value.is_finite()) {
-            return err("lr_value", format!("{:?}", self.lr_value), "must be > 0");
+            return bad_number("lr_value", self.lr_value, "must be > 0");
         }
         if self.minibatch == 0 {
             return err("minibatch", self.minibatch.to_string(), "must be >= 1");
         }
         if !(self.entropy >= 0.0 && self.entropy.is_finite()) {
-            return err("entropy", format!("{:?}", self.entropy), "must be >= 0");
+            return bad_number("entropy", self.entropy, "must be >= 0");
         }
         if !(self.reward_scale > 0.0 && self.reward_scale.is_finite()) {
-            return err(
-                "reward_scale",
-                format!("{:?}", self.reward_scale),
-                "must be > 0",
-            );
+            return bad_number("reward_scale", self.reward_scale, "must be > 0");
         }
         if !(self.teacher_weight >= 0.0 && self.teacher_weight.is_finite()) {
-            return err(
+            return bad_number(
                 "teacher_weight",
-                format!("{:?}", self.teacher_weight),
+                self.teacher_weight,
                 "must be a finite number >= 0",
             );
         }
@@ -277,9 +272,9 @@ impl PpoConfig {
             }
         }
         if !(self.anchor_weight >= 0.0 && self.anchor_weight.is_finite()) {
-            return err(
+            return bad_number(
                 "anchor_weight",
-                format!("{:?}", self.anchor_weight),
+                self.anchor_weight,
                 "must be a finite number >= 0",
             );
         }
