@@ -1031,6 +1031,53 @@ mod tests {
     }
 
     #[test]
+    fn rejected_numbers_are_shown_as_written() {
+        // Each bad value names its field and is printed as Rust reads it back: not three
+        // hundred digits for 1e300, `NaN` as such, and a whole float with its `.0`.
+        let cases = [
+            (
+                PpoConfig {
+                    lr_policy: f64::INFINITY,
+                    ..PpoConfig::default()
+                },
+                "`lr_policy` = inf: must be > 0",
+            ),
+            (
+                PpoConfig {
+                    gamma: 1e300,
+                    ..PpoConfig::default()
+                },
+                "`gamma` = 1e300: must be in [0, 1]",
+            ),
+            (
+                PpoConfig {
+                    clip: f64::NAN,
+                    ..PpoConfig::default()
+                },
+                "`clip` = NaN: must be in (0, 1)",
+            ),
+            (
+                PpoConfig {
+                    gae_lambda: 2.0,
+                    ..PpoConfig::default()
+                },
+                "`gae_lambda` = 2.0: must be in [0, 1]",
+            ),
+            (
+                PpoConfig {
+                    entropy: -0.5,
+                    ..PpoConfig::default()
+                },
+                "`entropy` = -0.5: must be >= 0",
+            ),
+        ];
+        for (ppo, shown) in cases {
+            let e = ppo.validate().expect_err(shown);
+            assert_eq!(e.to_string(), format!("invalid PPO setting: {shown}"));
+        }
+    }
+
+    #[test]
     fn gae_with_lambda_one_is_the_bootstrapped_return_and_zero_is_one_step() {
         // Two slots, three steps; values for steps 0..=3.
         let rewards = [1.0, -2.0, 0.5, 3.0, 2.0, 0.0];
