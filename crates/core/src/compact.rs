@@ -1,17 +1,22 @@
 //! The observation o_t in integers (docs/model.md §4.1): what the crop reads off the maps,
 //! before it becomes floats. A compact sample is `compact_len(crop)` `u16`s: a header (t,
-//! the decay periods, the crop's rows and columns on the grid) and three planes, the cells'
-//! raw stamps and the UAV and target sightings as decay levels (`period - age`, 0 for none).
+//! the decay periods, the crop's rows and columns on the grid, how the sightings are held),
+//! the cells' raw stamps, and the UAV and target sightings as decay levels (`period - age`):
+//! a list of (pixel, level) pairs, or, when the list would not fit, two dense planes.
 //! [`expand`] turns it into the float crop, which [`Knowledge::write_observation`] is made
-//! of, so a network's first layer can read compact samples: 2.6 KB per agent-step to write
-//! and to keep at the paper's crop instead of 7 KB.
+//! of, so a network's first layer can read compact samples: at most 2.6 KB per agent-step
+//! to keep at the paper's crop instead of 7 KB, and about 1 KB to write at the defaults.
 
 use crate::geometry::Cell;
 use crate::maps::{Knowledge, ObsParams};
 
-/// `u16`s before the planes: t (low, high), t_U, t_T, then the crop's rows and columns on
-/// the grid as half-open ranges (row start, row end, column start, column end).
-pub const HEADER: usize = 8;
+/// `u16`s before the planes: t (low, high), t_U, t_T, the crop's rows and columns on the
+/// grid as half-open ranges (row start, row end, column start, column end), then the number
+/// of UAV and of target pairs in the sightings list, or [`DENSE`] twice for dense planes.
+pub const HEADER: usize = 10;
+
+/// The header's pair counts when the sightings are held as two dense planes.
+pub const DENSE: u16 = u16::MAX;
 
 /// `u16`s in one compact sample of side `crop`.
 pub const fn compact_len(crop: u32) -> usize {
@@ -27,6 +32,7 @@ pub fn has_compact_form(p: ObsParams) -> bool {
 }
 
 /// Writes the compact form of the crop centred on `centre` into `out` (`compact_len(crop)`).
+/// Off the grid the stamps are 0; past the sightings list the values are left as they were.
 ///
 /// # Panics
 /// If the crop has no compact form ([`has_compact_form`]) or `out` has the wrong length.
@@ -47,14 +53,69 @@ pub fn write_compact(
         "compact buffer must hold the header and 3 planes"
     );
     let (header, planes) = out.split_at_mut(HEADER);
-    let (stamps, rest) = planes.split_at_mut(plane);
-    let (uavs, targets) = rest.split_at_mut(plane);
+    let (stamps, sightings) = planes.split_at_mut(plane);
     let grid = knowledge.cells().grid();
     let half = c / 2;
     let (x0, y0) = (centre.x - half, centre.y - half);
     let rows = ((-x0).clamp(0, c), (grid.length - x0).clamp(0, c));
     let cols = ((-y0).clamp(0, c), (grid.width - y0).clamp(0, c));
-    header.copy_from_slice(&[
+    let raw = knowledge.cells().raw();
+    let width = grid.width as usize;
+    let (lo, hi) = (cols.0 as usize, cols.1 as usize);
+    // Every on-grid stamp is written below; only a crop that leaves the grid has cells to zero.
+    if rows != (0, c) || cols != (0, c) {
+        stamps.fill(0);
+    }
+    if lo < hi {
+        let (side, n) = (c as usize, hi - lo);
+        let mut src = (x0 + rows.0) as usize * width + (y0 + lo as i32) as usize;
+        for row in stamps[rows.0 as usize * side..rows.1 as usize * side].chunks_exact_mut(side) {
+            let (from, to) = (&raw[src..src + n], &mut row[lo..hi]);
+            // The paper's crop on the grid: a fixed-size move the compiler unrolls.
+            if let (Ok(to), Ok(from)) = (
+                <&mut [u16; 21]>::try_from(&mut *to),
+                <&[u16; 21]>::try_from(from),
+            ) {
+                *to = *from;
+            } else {
+                copy_lanes(from, to);
+            }
+            src += width;
+        }
+    }
+    let index = |cell: Cell| {
+        let (k, l) = (cell.x - x0, cell.y - y0);
+        (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
+    };
+    let level = |step: u32, period: u32| (period - t.saturating_sub(step)) as u16;
+    // The list first: (pixel, level) pairs, UAVs then targets, as long as they fit.
+    let capacity = if plane <= usize::from(DENSE) {
+        sightings.len() / 2
+    } else {
+        0
+    };
+    let mut list = PairList {
+        out: sightings,
+        capacity,
+        len: 0,
+    };
+    knowledge.uavs().for_each_younger(t, p.uav_decay, |s| {
+        if s.id != own {
+            if let Some(i) = index(s.cell) {
+                list.push(i, level(s.step, p.uav_decay));
+            }
+        }
+    });
+    let uav_pairs = list.len;
+    knowledge
+        .targets()
+        .for_each_younger(t, p.target_decay, |s| {
+            if let Some(i) = index(s.cell) {
+                list.push(i, level(s.step, p.target_decay));
+            }
+        });
+    let (pairs, sightings) = (list.len, list.out);
+    let head = [
         t as u16,
         (t >> 16) as u16,
         p.uav_decay as u16,
@@ -63,30 +124,19 @@ pub fn write_compact(
         rows.1 as u16,
         cols.0 as u16,
         cols.1 as u16,
-    ]);
-    let raw = knowledge.cells().raw();
-    let width = grid.width as usize;
-    let (lo, hi) = (cols.0 as usize, cols.1 as usize);
-    stamps.fill(0);
-    if lo < hi {
-        let rows = rows.0 as usize..rows.1 as usize;
-        for (k, row) in stamps
-            .chunks_exact_mut(c as usize)
-            .enumerate()
-            .take(rows.end)
-            .skip(rows.start)
-        {
-            let src = (x0 + k as i32) as usize * width + (y0 + lo as i32) as usize;
-            copy_lanes(&raw[src..src + (hi - lo)], &mut row[lo..hi]);
-        }
+    ];
+    header[..8].copy_from_slice(&head);
+    if pairs <= capacity {
+        header[8] = uav_pairs as u16;
+        header[9] = (pairs - uav_pairs) as u16;
+        return;
     }
+    // Too many to list: the youngest level at each pixel, in two planes.
+    header[8] = DENSE;
+    header[9] = DENSE;
+    let (uavs, targets) = sightings.split_at_mut(plane);
     uavs.fill(0);
     targets.fill(0);
-    let index = |cell: Cell| {
-        let (k, l) = (cell.x - x0, cell.y - y0);
-        (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
-    };
-    let level = |step: u32, period: u32| (period - t.saturating_sub(step)) as u16;
     knowledge.uavs().for_each_younger(t, p.uav_decay, |s| {
         if s.id != own {
             if let Some(i) = index(s.cell) {
@@ -101,6 +151,24 @@ pub fn write_compact(
                 targets[i] = targets[i].max(level(s.step, p.target_decay));
             }
         });
+}
+
+/// The sightings list as it is written: pairs past `capacity` are counted, not stored.
+struct PairList<'a> {
+    out: &'a mut [u16],
+    capacity: usize,
+    len: usize,
+}
+
+impl PairList<'_> {
+    #[inline(always)]
+    fn push(&mut self, pixel: usize, level: u16) {
+        if self.len < self.capacity {
+            self.out[2 * self.len] = pixel as u16;
+            self.out[2 * self.len + 1] = level;
+        }
+        self.len += 1;
+    }
 }
 
 /// `out.copy_from_slice(src)` for a crop row, eight lanes at a time (a row is too short for
@@ -129,6 +197,8 @@ struct Header {
     target_period: f32,
     rows: (usize, usize),
     cols: (usize, usize),
+    /// UAV and target pairs in the sightings list; `None` for dense planes.
+    pairs: Option<(usize, usize)>,
 }
 
 impl Header {
@@ -140,6 +210,7 @@ impl Header {
             target_period: f32::from(sample[3]),
             rows: (usize::from(sample[4]), usize::from(sample[5])),
             cols: (usize::from(sample[6]), usize::from(sample[7])),
+            pairs: (sample[8] != DENSE).then(|| (usize::from(sample[8]), usize::from(sample[9]))),
         }
     }
 }
@@ -151,8 +222,8 @@ impl Header {
 ///
 /// # Panics
 /// If `out` does not hold four square planes, `sample` is not a compact sample of their
-/// side, or its header's column range reaches beyond that side (a sample [`write_compact`] did not
-/// write).
+/// side, or its header's column range or a listed pixel reaches beyond that side (a sample
+/// [`write_compact`] did not write).
 #[multiversion::multiversion(targets = "simd")]
 pub fn expand(sample: &[u16], out: &mut [f32]) {
     let plane = out.len() / 4;
@@ -167,8 +238,7 @@ pub fn expand(sample: &[u16], out: &mut [f32]) {
         "compact sample of side {crop}"
     );
     let h = Header::of(sample);
-    let (stamps, rest) = sample[HEADER..].split_at(plane);
-    let (uavs, targets) = rest.split_at(plane);
+    let (stamps, sightings) = sample[HEADER..].split_at(plane);
     let (o1, rest) = out.split_at_mut(plane);
     let (o2, rest) = rest.split_at_mut(plane);
     let (o3, o4) = rest.split_at_mut(plane);
@@ -192,8 +262,21 @@ pub fn expand(sample: &[u16], out: &mut [f32]) {
         stamps_to_fractions(&src[lo..hi], h.inv_t, &mut r2[lo..hi]);
     }
     o1[crop / 2 * crop + crop / 2] = 1.0;
-    levels_to_values(uavs, h.uav_period, o3);
-    levels_to_values(targets, h.target_period, o4);
+    let Some((uav_pairs, target_pairs)) = h.pairs else {
+        let (uavs, targets) = sightings.split_at(plane);
+        levels_to_values(uavs, h.uav_period, o3);
+        levels_to_values(targets, h.target_period, o4);
+        return;
+    };
+    // Division is monotone, so the largest value at a pixel is its largest level's (as dense).
+    let (uavs, targets) = sightings[..2 * (uav_pairs + target_pairs)].split_at(2 * uav_pairs);
+    for (pairs, period, o) in [(uavs, h.uav_period, o3), (targets, h.target_period, o4)] {
+        o.fill(0.0);
+        for pair in pairs.chunks_exact(2) {
+            let v = &mut o[usize::from(pair[0])];
+            *v = v.max(f32::from(pair[1]) / period);
+        }
+    }
 }
 
 /// `out[i] = (raw[i] - 1) / t` (0 for never-observed cells), eight lanes at a time.
