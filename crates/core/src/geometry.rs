@@ -200,13 +200,22 @@ impl Footprint {
     /// The on-grid runs of the footprint around `centre`: `(x, y_lo, y_hi)` with `y_hi`
     /// exclusive, in increasing `x`.
     pub fn runs(&self, grid: Grid, centre: Cell) -> impl Iterator<Item = (i32, i32, i32)> + '_ {
-        (-self.radius..=self.radius).filter_map(move |dx| {
-            let x = centre.x + dx;
-            let w = self.half_width[(dx + self.radius) as usize];
-            let lo = (centre.y - w).max(0);
-            let hi = (centre.y + w + 1).min(grid.width);
-            (x >= 0 && x < grid.length && lo < hi).then_some((x, lo, hi))
-        })
+        // The rows on the grid, as a slice of half-widths: no per-row bounds checks.
+        let first = (centre.x - self.radius).max(0);
+        let end = (centre.x + self.radius + 1).min(grid.length).max(first);
+        let rows =
+            (first - centre.x + self.radius) as usize..(end - centre.x + self.radius) as usize;
+        // A centre off the grid may leave no rows (and a range past the slice).
+        self.half_width
+            .get(rows)
+            .unwrap_or_default()
+            .iter()
+            .zip(first..)
+            .filter_map(move |(&w, x)| {
+                let lo = (centre.y - w).max(0);
+                let hi = (centre.y + w + 1).min(grid.width);
+                (lo < hi).then_some((x, lo, hi))
+            })
     }
 }
 

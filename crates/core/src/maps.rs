@@ -92,6 +92,9 @@ impl StampGrid {
     ) {
         let v = (t + 1) as u16;
         let w = self.grid.width as usize;
+        // Runs that fit a 16-lane window go to the kernel together (one sum for all).
+        let mut batch = [(0usize, 0usize); BATCH];
+        let (mut n, mut cells) = (0, 0u64);
         for (x, lo, hi) in footprint.runs(self.grid, centre) {
             let (start, len) = (x as usize * w + lo as usize, (hi - lo) as usize);
             // Every stored stamp is at most t + 1 (nothing is known from the future), so the
@@ -100,10 +103,19 @@ impl StampGrid {
                 self.seen[start..start + len].iter().all(|&s| s <= v),
                 "a stamp from the future"
             );
-            let old = stamp_run(&mut self.seen, start, len, v);
-            self.step_sum += len as u64 * u64::from(v - 1) - old;
+            cells += len as u64;
+            if len <= LANES && start + LANES <= self.seen.len() && n < BATCH {
+                batch[n] = (start, len);
+                n += 1;
+            } else {
+                let old = stamp_run(&mut self.seen, start, len, v);
+                self.step_sum += len as u64 * u64::from(v - 1) - old;
+                cells -= len as u64;
+            }
             touched(x, lo, hi);
         }
+        let old = stamp_windows(&mut self.seen, &batch[..n], v);
+        self.step_sum += cells * u64::from(v - 1) - old;
     }
 
     /// Raises the cell at raw index `i` to at least `s`; whether it changed.
@@ -194,6 +206,63 @@ impl TileRows {
     }
 }
 
+/// Lanes of the stamp kernels' window.
+const LANES: usize = 16;
+
+/// Runs handed to [`stamp_windows`] at once: a FOV of radius up to 7 in one call.
+const BATCH: usize = 15;
+
+/// `MASKS[len]`: lane i all ones when i < len (a table lookup keeps the kernels branch-free).
+const MASKS: [[u16; LANES]; LANES + 1] = {
+    let mut m = [[0u16; LANES]; LANES + 1];
+    let mut len = 0;
+    while len <= LANES {
+        let mut i = 0;
+        while i < len {
+            m[len][i] = u16::MAX;
+            i += 1;
+        }
+        len += 1;
+    }
+    m
+};
+
+/// [`stamp_run`] for several runs `(start, len)`, each of at most 16 cells with 16 cells of
+/// room, as 16-lane windows: sets their stamps to `v` and returns the sum of their old
+/// `step + 1 - 1` values, summed in the lanes across the runs.
+#[multiversion::multiversion(targets = "simd")]
+fn stamp_windows(seen: &mut [u16], runs: &[(usize, usize)], v: u16) -> u64 {
+    // While no lane's sum can pass 16 bits, the lanes sum in 16 bits: one vector, not two.
+    if runs.len() * usize::from(v) <= usize::from(u16::MAX) {
+        let mut old = [0u16; LANES];
+        for &(start, len) in runs {
+            let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
+                .try_into()
+                .expect("16 lanes");
+            let mask = &MASKS[len];
+            for i in 0..LANES {
+                let (s, m) = (window[i], mask[i]);
+                old[i] += s.saturating_sub(1) & m;
+                window[i] = (v & m) | (s & !m);
+            }
+        }
+        return old.iter().map(|&o| u64::from(o)).sum();
+    }
+    let mut old = [0u32; LANES];
+    for &(start, len) in runs {
+        let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
+            .try_into()
+            .expect("16 lanes");
+        let mask = &MASKS[len];
+        for i in 0..LANES {
+            let (s, m) = (window[i], mask[i]);
+            old[i] += u32::from(s.saturating_sub(1) & m);
+            window[i] = (v & m) | (s & !m);
+        }
+    }
+    old.iter().map(|&o| u64::from(o)).sum()
+}
+
 /// Sets the `len` stamps from `start` on to `v` and returns the sum of their old
 /// `step + 1 - 1` values (0 for never-observed cells). A run of at most 16 cells with 16 cells
 /// of room is done as one 16-lane window (the lanes past the run keep their values), so that
@@ -201,25 +270,10 @@ impl TileRows {
 /// at run time.
 #[multiversion::multiversion(targets = "simd")]
 fn stamp_run(seen: &mut [u16], start: usize, len: usize, v: u16) -> u64 {
-    const LANES: usize = 16;
     if len <= LANES && start + LANES <= seen.len() {
         let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
             .try_into()
             .expect("16 lanes");
-        // Lane i is all ones when i < len: a table lookup, so that the loop stays branch-free.
-        const MASKS: [[u16; LANES]; LANES + 1] = {
-            let mut m = [[0u16; LANES]; LANES + 1];
-            let mut len = 0;
-            while len <= LANES {
-                let mut i = 0;
-                while i < len {
-                    m[len][i] = u16::MAX;
-                    i += 1;
-                }
-                len += 1;
-            }
-            m
-        };
         let mask = &MASKS[len];
         let mut old = 0u32;
         for (s, &m) in window.iter_mut().zip(mask) {
@@ -279,19 +333,23 @@ fn raise_tile_rows(
     stride: usize,
     rows: usize,
 ) -> (bool, u64) {
-    let (mut changed, mut grow) = (0u16, 0u32);
+    // Per-lane accumulators across the rows: one horizontal reduction at the end.
+    let (mut changed, mut grow) = ([0u16; TILE_SIDE], [0u32; TILE_SIDE]);
     for row in (0..rows).map(|i| start + i * stride) {
         let d: &mut [u16; TILE_SIDE] = (&mut dst[row..row + TILE_SIDE]).try_into().expect("a row");
         let s: &[u16; TILE_SIDE] = src[row..row + TILE_SIDE].try_into().expect("a row");
         for i in 0..TILE_SIDE {
             let n = d[i].max(s[i]);
-            changed |= n ^ d[i];
+            changed[i] |= n ^ d[i];
             // n >= d: (n - 1)+ - (d - 1)+ is n - d, less one where d = 0 < n.
-            grow += u32::from(n - d[i]) - u32::from(d[i] == 0 && n != 0);
+            grow[i] += u32::from(n - d[i]) - u32::from(d[i] == 0 && n != 0);
             d[i] = n;
         }
     }
-    (changed != 0, u64::from(grow))
+    (
+        changed.iter().fold(0, |a, &c| a | c) != 0,
+        grow.iter().map(|&g| u64::from(g)).sum(),
+    )
 }
 
 /// How a grid is cut into tiles: tile `id = tx * tiles_y + ty` covers
@@ -1489,6 +1547,46 @@ mod tests {
             proptest::prop_assert_eq!(changed, want != cells);
             proptest::prop_assert_eq!(&g.seen, &want);
             proptest::prop_assert_eq!(g.step_sum, step_sum_of(&g));
+        }
+    }
+
+    proptest::proptest! {
+        /// `StampGrid::observe` (its runs batched into 16-lane windows, 16- or 32-bit sums,
+        /// single runs past the batch's reach) stamps exactly the FOV's cells, reports its
+        /// runs, and keeps the step sum the grid's, near the grid's edges and with t large.
+        #[test]
+        fn observing_a_fov_stamps_its_cells_and_keeps_the_sum(
+            (length, width) in (1i32..30, 1i32..30),
+            stamps in proptest::collection::vec(0u16..50, 30 * 30),
+            (x, y) in (-3i32..33, -3i32..33),
+            range in 0.0f64..10.0,
+            square in proptest::prelude::any::<bool>(),
+            late in proptest::prelude::any::<bool>(),
+        ) {
+            let grid = Grid { length, width };
+            let shape = if square { FovShape::Square } else { FovShape::Disc };
+            let footprint = Footprint::new(shape, range);
+            // A late t sums in 32 bits; every stored stamp stays at most t + 1.
+            let t = if late { 60_000 } else { 49 };
+            let lift = |s: u16| if late { s * 1_200 } else { s };
+            let mut g = StampGrid::new(grid);
+            g.seen = stamps[..grid.cells()].iter().map(|&s| lift(s)).collect();
+            g.step_sum = step_sum_of(&g);
+            let centre = Cell::new(x, y);
+            let mut want = g.seen.clone();
+            for cx in 0..length {
+                for cy in 0..width {
+                    if footprint.covers(centre, Cell::new(cx, cy)) {
+                        want[(cx * width + cy) as usize] = (t + 1) as u16;
+                    }
+                }
+            }
+            let mut reported = Vec::new();
+            g.observe(&footprint, centre, t, |x, lo, hi| reported.push((x, lo, hi)));
+            proptest::prop_assert_eq!(&g.seen, &want);
+            proptest::prop_assert_eq!(g.step_sum, step_sum_of(&g));
+            let runs: Vec<_> = footprint.runs(grid, centre).collect();
+            proptest::prop_assert_eq!(reported, runs);
         }
     }
 

@@ -150,7 +150,11 @@ fn a_crowded_crop_falls_back_to_dense_planes_and_expands_to_the_same_floats() {
     for step in 4..=t {
         for id in 0..ids {
             let (i, s) = (i32::from(id), step as i32);
-            k.record_target(id, Cell::new(5 + (i * 7 + s) % 21, 5 + (i / 21 + s) % 21), step);
+            k.record_target(
+                id,
+                Cell::new(5 + (i * 7 + s) % 21, 5 + (i / 21 + s) % 21),
+                step,
+            );
         }
     }
     let mut dense = vec![0u16; compact_len(21)];
