@@ -976,11 +976,13 @@ impl Knowledge {
         let layout = self.layout;
         let versions = &mut self.tile_version;
         let v = sense_version(t);
+        let (tile, tiles_y) = (TILE as u32, layout.tiles_y as usize);
         self.cells.observe(footprint, centre, t, |x, lo, hi| {
-            let mut y = lo;
-            while y < hi {
-                versions[layout.tile_of(x, y)] = v;
-                y = (y / TILE + 1) * TILE;
+            // On-grid runs: non-negative, so the tile indices are shifts.
+            let row = (x as u32 / tile) as usize * tiles_y;
+            let (first, last) = ((lo as u32 / tile) as usize, ((hi - 1) as u32 / tile) as usize);
+            for ty in first..=last {
+                versions[row + ty] = v;
             }
         });
     }
