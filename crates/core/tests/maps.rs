@@ -265,6 +265,39 @@ fn hostile_deltas_are_refused_whole() {
     assert_eq!(k.cells().last_seen(Cell::new(0, 0)), Some(2));
 }
 
+proptest! {
+    /// The history term equals its definition, summed in the same order bit for bit: each
+    /// distinct cell once, by its newest live sighting (newest step first, ids ascending),
+    /// clipped at 1; with more than 64 distinct cells too.
+    #[test]
+    fn history_term_equals_the_newest_first_scan(
+        sightings in prop::collection::vec((0u16..120, 0i32..40, 0i32..40, 0u32..=30), 0..400),
+        decay in 1u32..40,
+        crowded in any::<bool>(),
+        faint in any::<bool>(),
+    ) {
+        // Faint: every sighting nearly decayed (t = 400, t_T = 401), so that more than 64
+        // distinct cells add up to less than 1.
+        let (t, decay, window) = if faint { (400, 401, 401) } else { (30, decay, 12) };
+        let grid = Grid { length: 40, width: 40 };
+        let mut k = Knowledge::new(grid, 1, 120, window);
+        for &(id, x, y, step) in &sightings {
+            // Crowded: few cells, many sightings of each; else spread out.
+            let c = if crowded { Cell::new(x % 3, y % 3) } else { Cell::new(x, y) };
+            k.record_target(id, c, if faint { step % 3 } else { step });
+        }
+        let live: Vec<_> = k.targets().live(t).collect();
+        let mut want = 0.0f64;
+        for (i, s) in live.iter().enumerate() {
+            let v = decayed(t, s.step, decay);
+            if v > 0.0 && !live[..i].iter().any(|o| o.cell == s.cell) && want < 1.0 {
+                want += f64::from(v);
+            }
+        }
+        prop_assert_eq!(k.target_value_sum_clipped(t, decay).to_bits(), want.min(1.0).to_bits());
+    }
+}
+
 #[test]
 fn history_term_counts_each_cell_once_by_its_newest_sighting() {
     let mut k = Knowledge::new(GRID, UAVS, TARGETS, WINDOW);
