@@ -27,6 +27,8 @@ pub struct World {
     observed_steps: Vec<u32>,
     /// Per target: whether it is observed at the current step.
     observed_now: Vec<bool>,
+    /// Per UAV: the targets in its FOV at the current step, `(id, cell)` by id.
+    fov_targets: Vec<Vec<(u16, Cell)>>,
     comm_range2: f64,
 }
 
@@ -48,6 +50,7 @@ impl World {
             stamps: StampGrid::new(grid),
             observed_steps: vec![0; n],
             observed_now: vec![false; n],
+            fov_targets: vec![Vec::new(); config.uavs as usize],
             config,
             footprint,
         };
@@ -169,10 +172,14 @@ impl World {
             self.target_cells[k] = self.sim.targets.cell(k);
         }
         self.observed_now.fill(false);
-        for &u in &self.uav_cells {
+        for (&u, seen) in self.uav_cells.iter().zip(&mut self.fov_targets) {
             self.stamps.observe(&self.footprint, u, t, |_, _, _| {});
+            seen.clear();
             for (k, &c) in self.target_cells.iter().enumerate() {
-                self.observed_now[k] |= self.footprint.covers(u, c);
+                if self.footprint.covers(u, c) {
+                    self.observed_now[k] = true;
+                    seen.push((k as u16, c));
+                }
             }
         }
         if t > 0 {
@@ -188,11 +195,7 @@ impl World {
         out.step = self.step;
         let me = self.uav_cells[i];
         out.cell = me;
-        for (k, &c) in self.target_cells.iter().enumerate() {
-            if self.footprint.covers(me, c) {
-                out.targets.push((k as u16, c));
-            }
-        }
+        out.targets.extend_from_slice(&self.fov_targets[i]);
         for (j, &c) in self.uav_cells.iter().enumerate() {
             if j == i {
                 continue;
