@@ -148,20 +148,29 @@ impl StampGrid {
         true
     }
 
-    /// Raises the cells of `tile` to `src` at the same indices; whether any changed.
+    /// Raises the cells of `tile` to `src` at the same indices; whether any changed. With
+    /// `saved`, the tile's cells as they stood are first copied there (at the same indices)
+    /// if any changes; a full tile is copied in the same pass, whether it changes or not.
     #[inline]
-    fn raise_rows(&mut self, src: &[u16], tile: TileRows) -> bool {
+    fn raise_rows(&mut self, src: &[u16], tile: TileRows, saved: Option<&mut [u16]>) -> bool {
         if tile.len == TILE_SIDE {
             let (changed, grow) =
-                raise_tile_rows(&mut self.seen, src, tile.start, tile.stride, tile.rows);
+                raise_tile_rows(&mut self.seen, src, saved, tile.start, tile.stride, tile.rows);
             self.step_sum += grow;
             return changed;
         }
-        let mut changed = false;
-        for row in tile.ranges() {
-            changed |= self.raise_run(row.start, &src[row]);
+        if !self.is_raised_by(src, tile) {
+            return false;
         }
-        changed
+        if let Some(saved) = saved {
+            for row in tile.ranges() {
+                copy_row(&mut saved[row.clone()], &self.seen[row]);
+            }
+        }
+        for row in tile.ranges() {
+            self.raise_run(row.start, &src[row]);
+        }
+        true
     }
 
     /// Whether [`Self::raise_rows`] would change a cell.
@@ -322,13 +331,14 @@ fn copy_row(to: &mut [u16], from: &[u16]) {
 }
 
 /// Raises `rows` full tile rows of `dst` (the first at `start`, then every `stride`) to `src`
-/// at the same indices, lane by lane: whether a cell changed, and how much the sum of the
-/// cells' `step + 1 - 1` values (0 for never-observed cells) grew. Compiled for each SIMD
-/// instruction set and picked at run time.
+/// at the same indices, lane by lane, first copying each row into `saved` if given: whether a
+/// cell changed, and how much the sum of the cells' `step + 1 - 1` values (0 for
+/// never-observed cells) grew. Compiled for each SIMD instruction set and picked at run time.
 #[multiversion::multiversion(targets = "simd")]
 fn raise_tile_rows(
     dst: &mut [u16],
     src: &[u16],
+    mut saved: Option<&mut [u16]>,
     start: usize,
     stride: usize,
     rows: usize,
@@ -337,6 +347,9 @@ fn raise_tile_rows(
     let (mut changed, mut grow) = ([0u16; TILE_SIDE], [0u32; TILE_SIDE]);
     for row in (0..rows).map(|i| start + i * stride) {
         let d: &mut [u16; TILE_SIDE] = (&mut dst[row..row + TILE_SIDE]).try_into().expect("a row");
+        if let Some(saved) = saved.as_deref_mut() {
+            copy_row(&mut saved[row..row + TILE_SIDE], d);
+        }
         let s: &[u16; TILE_SIDE] = src[row..row + TILE_SIDE].try_into().expect("a row");
         for i in 0..TILE_SIDE {
             let n = d[i].max(s[i]);
@@ -1252,16 +1265,18 @@ impl Knowledge {
                 continue;
             }
             let tile = TileRows::of(self.layout, id);
-            if !self.cells.is_raised_by(src, tile) {
+            // The step's first change to the tile saves it as it stood; a copy made for a
+            // tile that then does not change is never read (its version is not `v`).
+            let first = self.tile_version[id] != v;
+            if !self
+                .cells
+                .raise_rows(src, tile, first.then_some(&mut saved.stamps[..]))
+            {
                 continue;
             }
-            if self.tile_version[id] != v {
+            if first {
                 saved.tile_version[id] = self.tile_version[id];
-                for row in tile.ranges() {
-                    copy_row(&mut saved.stamps[row.clone()], &self.cells.seen[row]);
-                }
             }
-            self.cells.raise_rows(src, tile);
             self.tile_version[id] = v;
         }
         let (uavs, saved_uavs) = (&mut self.uavs, &mut saved.uavs);
@@ -1539,15 +1554,22 @@ mod tests {
             // Full tile rows from (x0, y0): `rows` rows of 8, 24 cells apart.
             let first = (8 - rows) * 24 + start % 17;
             let tile = TileRows { start: first, stride: 24, rows, len: TILE_SIDE };
-            let changed = g.raise_rows(&other, tile);
+            let mut saved = vec![7u16; cells.len()];
+            let keep = extreme;
+            let changed = g.raise_rows(&other, tile, keep.then_some(&mut saved[..]));
             let mut want = cells.clone();
+            let mut want_saved = vec![7u16; cells.len()];
             for row in (0..rows).map(|i| first + i * 24) {
                 for i in row..row + TILE_SIDE {
                     want[i] = want[i].max(other[i]);
+                    if keep {
+                        want_saved[i] = cells[i];
+                    }
                 }
             }
             proptest::prop_assert_eq!(changed, want != cells);
             proptest::prop_assert_eq!(&g.seen, &want);
+            proptest::prop_assert_eq!(&saved, &want_saved);
             proptest::prop_assert_eq!(g.step_sum, step_sum_of(&g));
         }
     }
