@@ -154,8 +154,14 @@ impl StampGrid {
     #[inline]
     fn raise_rows(&mut self, src: &[u16], tile: TileRows, saved: Option<&mut [u16]>) -> bool {
         if tile.len == TILE_SIDE {
-            let (changed, grow) =
-                raise_tile_rows(&mut self.seen, src, saved, tile.start, tile.stride, tile.rows);
+            let (changed, grow) = raise_tile_rows(
+                &mut self.seen,
+                src,
+                saved,
+                tile.start,
+                tile.stride,
+                tile.rows,
+            );
             self.step_sum += grow;
             return changed;
         }
@@ -243,21 +249,19 @@ const MASKS: [[u16; LANES]; LANES + 1] = {
 fn stamp_windows(seen: &mut [u16], runs: &[(usize, usize)], v: u16) -> u64 {
     // While no lane's sum can pass 16 bits, the lanes sum in 16 bits: one vector, not two.
     if runs.len() * usize::from(v) <= usize::from(u16::MAX) {
-        let mut old = [0u16; LANES];
-        for &(start, len) in runs {
-            let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
-                .try_into()
-                .expect("16 lanes");
-            let mask = &MASKS[len];
-            for i in 0..LANES {
-                let (s, m) = (window[i], mask[i]);
-                old[i] += s.saturating_sub(1) & m;
-                window[i] = (v & m) | (s & !m);
-            }
-        }
-        return old.iter().map(|&o| u64::from(o)).sum();
+        stamp_windows_into::<u16>(seen, runs, v)
+    } else {
+        stamp_windows_into::<u32>(seen, runs, v)
     }
-    let mut old = [0u32; LANES];
+}
+
+/// [`stamp_windows`] with lane sums of type `A` (inlined into each of its versions).
+#[inline(always)]
+fn stamp_windows_into<A>(seen: &mut [u16], runs: &[(usize, usize)], v: u16) -> u64
+where
+    A: Copy + Default + From<u16> + std::ops::AddAssign + Into<u64>,
+{
+    let mut old = [A::default(); LANES];
     for &(start, len) in runs {
         let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
             .try_into()
@@ -265,11 +269,11 @@ fn stamp_windows(seen: &mut [u16], runs: &[(usize, usize)], v: u16) -> u64 {
         let mask = &MASKS[len];
         for i in 0..LANES {
             let (s, m) = (window[i], mask[i]);
-            old[i] += u32::from(s.saturating_sub(1) & m);
+            old[i] += A::from(s.saturating_sub(1) & m);
             window[i] = (v & m) | (s & !m);
         }
     }
-    old.iter().map(|&o| u64::from(o)).sum()
+    old.iter().map(|&o| o.into()).sum()
 }
 
 /// Sets the `len` stamps from `start` on to `v` and returns the sum of their old
@@ -993,7 +997,10 @@ impl Knowledge {
         self.cells.observe(footprint, centre, t, |x, lo, hi| {
             // On-grid runs: non-negative, so the tile indices are shifts.
             let row = (x as u32 / tile) as usize * tiles_y;
-            let (first, last) = ((lo as u32 / tile) as usize, ((hi - 1) as u32 / tile) as usize);
+            let (first, last) = (
+                (lo as u32 / tile) as usize,
+                ((hi - 1) as u32 / tile) as usize,
+            );
             for ty in first..=last {
                 versions[row + ty] = v;
             }
