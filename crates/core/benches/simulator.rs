@@ -2,8 +2,9 @@
 //! >= 20x a naive dense-float implementation), plus micro-benchmarks of merge and crop.
 //!
 //! Run: `cargo bench -p argus_core --bench simulator -- --warm-up-time 1 --measurement-time 3`.
-//! After the criterion groups the bench times both simulators once more with `Instant` and
-//! prints the ratio fast / naive (skipped under `cargo test` and when a filter excludes it).
+//! After the criterion groups the bench times both simulators once more with `Instant`, in
+//! alternating rounds, and prints the ratio fast / naive (skipped under `cargo test` and when
+//! a filter excludes it).
 
 use argus_core::compact::compact_len;
 use argus_core::maps::{Knowledge, MapDelta, ObsParams, ALL_CELLS, TILE_CELLS};
@@ -528,22 +529,54 @@ fn rate(bench: &mut dyn Bench, at_least: Duration) -> f64 {
     (steps * bench.agents() as u64) as f64 / start.elapsed().as_secs_f64()
 }
 
+/// Rounds of [`ratio`]: each times the three in turn for [`SLICE`], so that a slow phase of a
+/// shared machine weighs on all three alike instead of on whichever ran during it.
+const ROUNDS: usize = 10;
+
+/// How long each of the three runs in a round of [`ratio`].
+const SLICE: Duration = Duration::from_millis(300);
+
 /// Prints fast / naive, both single-threaded, timed with `Instant`, the fast simulator writing
 /// compact crops (as the trainer does) and float crops: at [`ENVS`] episode slots (a batched
 /// rollout, whose maps and crops outgrow a 1-2 MiB L2 cache), and at 8 and 1 (the trainer's
-/// rollouts step `--envs` missions, 1 by default).
+/// rollouts step `--envs` missions, 1 by default). The three alternate in [`ROUNDS`] rounds;
+/// each ratio is the median of the rounds' ratios, with their range.
 fn ratio() {
+    let pool = pool(1);
     for envs in [ENVS, 8, 1] {
-        let pool = pool(1);
-        let compact = pool.install(|| rate(&mut Fast::new(envs, true), Duration::from_secs(3)));
-        let float = pool.install(|| rate(&mut Fast::new(envs, false), Duration::from_secs(3)));
-        let naive = rate(&mut naive::Naive::new(envs), Duration::from_secs(3));
+        let (mut compact, mut float) = (Fast::new(envs, true), Fast::new(envs, false));
+        let mut naive = naive::Naive::new(envs);
+        let (mut c, mut f, mut n) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..ROUNDS {
+            c.push(pool.install(|| rate(&mut compact, SLICE)));
+            f.push(pool.install(|| rate(&mut float, SLICE)));
+            n.push(rate(&mut naive, SLICE));
+        }
+        let over_naive =
+            |fast: &[f64]| -> Vec<f64> { fast.iter().zip(&n).map(|(a, b)| a / b).collect() };
+        let (rc, rf) = (spread(&over_naive(&c)), spread(&over_naive(&f)));
         println!(
-            "ratio (1 thread, Instant, 3 s each, {envs} episode slots): compact {compact:.0} agent-steps/s ({:.1}x naive), float {float:.0} ({:.1}x), naive {naive:.0}",
-            compact / naive,
-            float / naive
+            "ratio (1 thread, Instant, {ROUNDS} rounds of the three in turn, {} ms each, {envs} episode slots): \
+             compact {:.0} agent-steps/s, {:.1}x naive (rounds {:.1}-{:.1}x); float {:.0}, {:.1}x ({:.1}-{:.1}x); naive {:.0}",
+            SLICE.as_millis(),
+            spread(&c).1,
+            rc.1,
+            rc.0,
+            rc.2,
+            spread(&f).1,
+            rf.1,
+            rf.0,
+            rf.2,
+            spread(&n).1,
         );
     }
+}
+
+/// The least, median and largest of `values` (not empty).
+fn spread(values: &[f64]) -> (f64, f64, f64) {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    (v[0], v[v.len() / 2], v[v.len() - 1])
 }
 
 /// Whether the command line runs the benchmarks (not `cargo test`, `--test` or `--list`) with no
