@@ -238,8 +238,12 @@ pub fn run(args: WorldArgs) -> Result<WorldOutcome> {
                         "{}; building the participant again",
                         dds::DdsLost
                     );
-                    // Its threads are gone: nothing to leave cleanly.
+                    // Its threads are gone: nothing to leave cleanly. Those still winding
+                    // down must end before the next watchdog counts, or it sees them end.
                     drop((node, spinner, context));
+                    if !dds::DdsWatchdog::wait_until_none(Duration::from_secs(5)).await {
+                        tracing::warn!("the old participant's DDS threads still run after 5 s");
+                    }
                     continue;
                 }
                 _ = dds::shutdown_signal() => None,

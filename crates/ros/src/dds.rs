@@ -142,6 +142,21 @@ impl DdsWatchdog {
     pub fn error(&self) -> anyhow::Error {
         DdsLost.into()
     }
+
+    /// Waits, up to `limit`, until no RustDDS thread of this process runs: after a dropped
+    /// participant, so that a watchdog started for the next one does not count the old one's
+    /// threads, which end a while after the drop (and would then look like the new one's
+    /// lost). Whether they all ended.
+    pub async fn wait_until_none(limit: std::time::Duration) -> bool {
+        let start = std::time::Instant::now();
+        while rustdds_threads() > 0 {
+            if start.elapsed() >= limit {
+                return false;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+        }
+        true
+    }
 }
 
 /// A node's DDS threads ended: the error behind [`EXIT_DDS_LOST`].
