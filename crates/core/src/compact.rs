@@ -83,11 +83,6 @@ pub fn write_compact(
             src += width;
         }
     }
-    let index = |cell: Cell| {
-        let (k, l) = (cell.x - x0, cell.y - y0);
-        (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
-    };
-    let level = |step: u32, period: u32| (period - t.saturating_sub(step)) as u16;
     // The list first: (pixel, level) pairs, UAVs then targets, as long as they fit.
     let capacity = if plane <= usize::from(DENSE) {
         sightings.len() / 2
@@ -99,21 +94,14 @@ pub fn write_compact(
         capacity,
         len: 0,
     };
-    knowledge.uavs().for_each_younger(t, p.uav_decay, |s| {
-        if s.id != own {
-            if let Some(i) = index(s.cell) {
-                list.push(i, level(s.step, p.uav_decay));
-            }
+    let mut uav_pairs = 0;
+    let crop = (x0, y0, c);
+    sightings_in_crop(knowledge, own, t, p, crop, |uav, i, v| {
+        list.push(i, v);
+        if uav {
+            uav_pairs = list.len;
         }
     });
-    let uav_pairs = list.len;
-    knowledge
-        .targets()
-        .for_each_younger(t, p.target_decay, |s| {
-            if let Some(i) = index(s.cell) {
-                list.push(i, level(s.step, p.target_decay));
-            }
-        });
     let (pairs, sightings) = (list.len, list.out);
     let head = [
         t as u16,
@@ -137,18 +125,38 @@ pub fn write_compact(
     let (uavs, targets) = sightings.split_at_mut(plane);
     uavs.fill(0);
     targets.fill(0);
+    sightings_in_crop(knowledge, own, t, p, crop, |uav, i, v| {
+        let levels = if uav { &mut *uavs } else { &mut *targets };
+        levels[i] = levels[i].max(v);
+    });
+}
+
+/// Calls `emit(is a UAV, pixel, level)` for each live sighting in the crop whose top-left cell
+/// is `(x0, y0)` and side `c`: the other UAVs' (not `own`), then the targets'.
+#[inline(always)]
+fn sightings_in_crop(
+    knowledge: &Knowledge,
+    own: u16,
+    t: u32,
+    p: ObsParams,
+    (x0, y0, c): (i32, i32, i32),
+    mut emit: impl FnMut(bool, usize, u16),
+) {
+    let index = |cell: Cell| {
+        let (k, l) = (cell.x - x0, cell.y - y0);
+        (k >= 0 && l >= 0 && k < c && l < c).then_some((k * c + l) as usize)
+    };
+    let level = |step: u32, period: u32| (period - t.saturating_sub(step)) as u16;
     knowledge.uavs().for_each_younger(t, p.uav_decay, |s| {
-        if s.id != own {
-            if let Some(i) = index(s.cell) {
-                uavs[i] = uavs[i].max(level(s.step, p.uav_decay));
-            }
+        if let Some(i) = index(s.cell).filter(|_| s.id != own) {
+            emit(true, i, level(s.step, p.uav_decay));
         }
     });
     knowledge
         .targets()
         .for_each_younger(t, p.target_decay, |s| {
             if let Some(i) = index(s.cell) {
-                targets[i] = targets[i].max(level(s.step, p.target_decay));
+                emit(false, i, level(s.step, p.target_decay));
             }
         });
 }
