@@ -1,6 +1,7 @@
 //! A fixed workload for profiling: by default 16 episode slots at the defaults, one full
 //! episode of random actions with crops every step, for `valgrind --tool=callgrind` (the
-//! checksum of the last crops shows that a change kept them).
+//! checksums of the last crops, the last compact samples and all rewards show that a change
+//! kept them).
 //!
 //! `step_loop ENVS EPISODES [crops|fused|compact|scratch|none]` runs other slot counts and longer, on
 //! one thread, and prints agent-steps/s: `crops` writes every sample's crop into the batch
@@ -44,6 +45,7 @@ fn main() {
         let mut compact = vec![0u16; n * argus_core::compact::compact_len(sim.config().crop)];
         let mut rewards = vec![0.0; n];
         let mut actions = vec![Action::STAY; n];
+        let mut reward_sum = 0.0f64;
         let start = Instant::now();
         for episode in 0..episodes {
             if episode > 0 {
@@ -69,13 +71,15 @@ fn main() {
                     _ => sim.step(&actions, &mut rewards),
                 }
                 std::hint::black_box((&obs, &scratch, &compact));
+                reward_sum += rewards.iter().map(|&r| f64::from(r)).sum::<f64>();
             }
         }
         let steps = n * sim.config().steps as usize * episodes;
         println!(
-            "{steps} agent-steps ({envs} slots, {mode}), {:.0} agent-steps/s, checksum {}",
+            "{steps} agent-steps ({envs} slots, {mode}), {:.0} agent-steps/s, checksum {} {} {reward_sum}",
             steps as f64 / start.elapsed().as_secs_f64(),
-            obs.iter().sum::<f32>()
+            obs.iter().sum::<f32>(),
+            compact.iter().map(|&v| u64::from(v)).sum::<u64>(),
         );
     });
 }

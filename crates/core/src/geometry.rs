@@ -197,6 +197,28 @@ impl Footprint {
         self.len() == 0
     }
 
+    /// The footprint's runs around `centre` when all of it lies on the grid (no clipping):
+    /// `(x, y_lo, y_hi)`, `y_hi` exclusive, in increasing `x`, an empty row (if any) with
+    /// `y_lo > y_hi`; `None` when some cell of it is off the grid.
+    pub fn interior_runs(
+        &self,
+        grid: Grid,
+        centre: Cell,
+    ) -> Option<impl Iterator<Item = (i32, i32, i32)> + '_> {
+        // No half-width passes the radius, so the square of side 2r+1 bounds the footprint.
+        let r = self.radius;
+        let inside = centre.x >= r
+            && centre.x + r < grid.length
+            && centre.y >= r
+            && centre.y + r < grid.width;
+        inside.then(|| {
+            self.half_width
+                .iter()
+                .zip(centre.x - r..)
+                .map(move |(&w, x)| (x, centre.y - w, centre.y + w + 1))
+        })
+    }
+
     /// The on-grid runs of the footprint around `centre`: `(x, y_lo, y_hi)` with `y_hi`
     /// exclusive, in increasing `x`.
     pub fn runs(&self, grid: Grid, centre: Cell) -> impl Iterator<Item = (i32, i32, i32)> + '_ {

@@ -95,6 +95,35 @@ impl StampGrid {
         // Runs that fit a 16-lane window go to the kernel together (one sum for all).
         let mut batch = [(0usize, 0usize); BATCH];
         let (mut n, mut cells) = (0, 0u64);
+        // A FOV wholly on the grid whose rows all fit the batch, with 16 lanes of room after
+        // its last row's centre: no clipping and no per-row checks.
+        let r = footprint.radius;
+        let fits = || {
+            let room = (centre.x + r) as usize * w + centre.y as usize + 1 + LANES;
+            (2 * r as usize) < BATCH && room <= self.seen.len()
+        };
+        if let Some(runs) = footprint
+            .interior_runs(self.grid, centre)
+            .filter(|_| fits())
+        {
+            for (x, lo, hi) in runs {
+                if lo < hi {
+                    let len = (hi - lo) as usize;
+                    batch[n] = (x as usize * w + lo as usize, len);
+                    n += 1;
+                    cells += len as u64;
+                    touched(x, lo, hi);
+                }
+            }
+            debug_assert!(
+                batch[..n].iter().all(|&(start, len)| len <= LANES
+                    && self.seen[start..start + len].iter().all(|&s| s <= v)),
+                "a stamp from the future"
+            );
+            let old = stamp_windows(&mut self.seen, &batch[..n], v);
+            self.step_sum += cells * u64::from(v - 1) - old;
+            return;
+        }
         for (x, lo, hi) in footprint.runs(self.grid, centre) {
             let (start, len) = (x as usize * w + lo as usize, (hi - lo) as usize);
             // Every stored stamp is at most t + 1 (nothing is known from the future), so the
@@ -1583,7 +1612,7 @@ mod tests {
 
     proptest::proptest! {
         /// `StampGrid::observe` (its runs batched into 16-lane windows, 16- or 32-bit sums,
-        /// single runs past the batch's reach) stamps exactly the FOV's cells, reports its
+        /// single runs past the batch's reach, FOVs wholly on the grid without clipping) stamps exactly the FOV's cells, reports its
         /// runs, and keeps the step sum the grid's, near the grid's edges and with t large.
         #[test]
         fn observing_a_fov_stamps_its_cells_and_keeps_the_sum(
