@@ -67,7 +67,14 @@ impl Agent {
     /// Takes in this step's sensing: MC over the FOV, targets in the FOV, UAVs in range (and
     /// in the FOV, with `mu_from_fov`).
     pub fn sense(&mut self, s: &Sensing) {
-        self.sensing.clone_from(s);
+        self.sense_with(|own| own.clone_from(s));
+    }
+
+    /// [`Self::sense`] of the sensing that `fill` writes into this agent's own record (the
+    /// in-process mission's world writes it there, with no copy).
+    pub fn sense_with(&mut self, fill: impl FnOnce(&mut Sensing)) {
+        fill(&mut self.sensing);
+        let s = &self.sensing;
         let t = s.step;
         self.knowledge.observe_fov(&self.footprint, s.cell, t);
         for &(k, c) in &s.targets {

@@ -11,7 +11,6 @@ use crate::metrics::EpisodeMetrics;
 use crate::policy::{Policy, PolicyFactory};
 use crate::reward::{self, RewardTerms};
 use crate::rng::episode_seed;
-use crate::sensing::Sensing;
 use crate::world::World;
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -24,7 +23,6 @@ pub struct Mission {
     agents: Vec<Agent>,
     exchange: Exchange,
     order: Vec<usize>,
-    sensing: Sensing,
     rewards: Vec<RewardTerms>,
     agent_beta: Vec<f64>,
     /// Per target, the UAVs near it at this step (empty with the paper's l_r1).
@@ -48,7 +46,6 @@ impl Mission {
             exchange: Exchange::new(&agents),
             agents,
             order: (0..m).collect(),
-            sensing: Sensing::default(),
             rewards: vec![RewardTerms::default(); m],
             agent_beta: vec![0.0; m],
             watchers: Vec::new(),
@@ -102,8 +99,8 @@ impl Mission {
     /// before this step's merges.
     fn sense_and_merge(&mut self) {
         for &i in &self.order {
-            self.world.sensing(i, &mut self.sensing);
-            self.agents[i].sense(&self.sensing);
+            let world = &self.world;
+            self.agents[i].sense_with(|s| world.sensing(i, s));
         }
         self.exchange
             .run(&mut self.agents, &self.order, &self.world);
