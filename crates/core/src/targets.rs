@@ -81,8 +81,8 @@ impl Targets {
     /// The cell of target `k`: `(floor(x), floor(y))`, with the far border belonging to the
     /// last cell.
     pub fn cell(&self, k: usize) -> Cell {
-        let cx = (self.x[k].floor() as i32).min(self.grid.length - 1);
-        let cy = (self.y[k].floor() as i32).min(self.grid.width - 1);
+        let cx = floor_i32(self.x[k]).min(self.grid.length - 1);
+        let cy = floor_i32(self.y[k]).min(self.grid.width - 1);
         Cell::new(cx, cy)
     }
 
@@ -150,10 +150,52 @@ fn reflect(p: f64, side: f64, v: &mut f64) -> f64 {
     }
 }
 
+/// `x.floor() as i32` for every `x` (NaN, infinities and the saturation at i32's bounds
+/// included) without a call into the C library: the baseline x86-64 target has no rounding
+/// instruction, and a target's cell is taken every step.
+#[inline]
+fn floor_i32(x: f64) -> i32 {
+    let t = x as i32;
+    t.saturating_sub(i32::from(f64::from(t) > x))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::world_stream;
+
+    proptest::proptest! {
+        /// The cell's floor equals `f64::floor` cast to i32, for every f64 and at the edges.
+        #[test]
+        fn floor_i32_is_the_floor_cast(x in proptest::num::f64::ANY) {
+            proptest::prop_assert_eq!(floor_i32(x), x.floor() as i32);
+        }
+    }
+
+    #[test]
+    fn floor_i32_at_its_edges() {
+        for x in [
+            -0.0,
+            0.0,
+            -0.5,
+            0.5,
+            -1.0,
+            1.0,
+            49.999_999_999,
+            -1e-300,
+            2147483647.5,
+            2147483648.0,
+            -2147483648.0,
+            -2147483648.5,
+            -1e10,
+            1e10,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
+    }
 
     #[test]
     fn targets_stay_on_the_grid_and_respect_their_speed() {
