@@ -6,7 +6,7 @@
 
 use crate::config::MissionConfig;
 use crate::geometry::{Action, Cell, Footprint, Grid};
-use crate::maps::{DeltaError, Knowledge, MapDelta, ObsParams, PreMerge};
+use crate::maps::{DeltaError, Knowledge, MapDelta, ObsParams, PreMerge, StampGrid};
 use crate::policy::{AgentView, Policy};
 use crate::rng::{uav_stream, Rng};
 use crate::sensing::Sensing;
@@ -75,8 +75,36 @@ impl Agent {
     pub fn sense_with(&mut self, fill: impl FnOnce(&mut Sensing)) {
         fill(&mut self.sensing);
         let s = &self.sensing;
+        self.knowledge.observe_fov(&self.footprint, s.cell, s.step);
+        self.record_sightings();
+    }
+
+    /// The first half of [`Self::sense_with`], for the in-process mission: stamps this
+    /// agent's FOV around `cell` at step `t` into its maps and, in the same pass, into the
+    /// world's map `world`. [`Self::sense_stamped`] must follow with the sensing of that
+    /// cell and step.
+    pub(crate) fn stamp_fov_also(&mut self, world: &mut StampGrid, cell: Cell, t: u32) {
+        self.knowledge
+            .observe_fov_also(Some(world), &self.footprint, cell, t);
+    }
+
+    /// The second half of [`Self::sense_with`], after [`Self::stamp_fov_also`]: takes in the
+    /// sensing that `fill` writes, but for its FOV, already stamped.
+    pub(crate) fn sense_stamped(&mut self, fill: impl FnOnce(&mut Sensing)) {
+        fill(&mut self.sensing);
+        debug_assert_eq!(
+            self.knowledge.cells().last_seen(self.sensing.cell),
+            Some(self.sensing.step),
+            "the FOV of this sensing is stamped first"
+        );
+        self.record_sightings();
+    }
+
+    /// Records the sightings of the last sensing: targets in the FOV, UAVs in range (and in
+    /// the FOV, with `mu_from_fov`).
+    fn record_sightings(&mut self) {
+        let s = &self.sensing;
         let t = s.step;
-        self.knowledge.observe_fov(&self.footprint, s.cell, t);
         for &(k, c) in &s.targets {
             self.knowledge.record_target(k, c, t);
         }

@@ -88,63 +88,36 @@ impl StampGrid {
         footprint: &Footprint,
         centre: Cell,
         t: u32,
-        mut touched: impl FnMut(i32, i32, i32),
+        touched: impl FnMut(i32, i32, i32),
     ) {
-        let v = (t + 1) as u16;
-        let w = self.grid.width as usize;
-        // Runs that fit a 16-lane window go to the kernel together (one sum for all).
-        let mut batch = [(0usize, 0usize); BATCH];
-        let (mut n, mut cells) = (0, 0u64);
-        // A FOV wholly on the grid whose rows all fit the batch, with 16 lanes of room after
-        // its last row's centre: no clipping and no per-row checks.
-        let r = footprint.radius;
-        let fits = || {
-            let room = (centre.x + r) as usize * w + centre.y as usize + 1 + LANES;
-            (2 * r as usize) < BATCH && room <= self.seen.len()
-        };
-        if let Some(runs) = footprint
-            .interior_runs(self.grid, centre)
-            .filter(|_| fits())
-        {
-            for (x, lo, hi) in runs {
-                if lo < hi {
-                    let len = (hi - lo) as usize;
-                    batch[n] = (x as usize * w + lo as usize, len);
-                    n += 1;
-                    cells += len as u64;
-                    touched(x, lo, hi);
-                }
-            }
-            debug_assert!(
-                batch[..n].iter().all(|&(start, len)| len <= LANES
-                    && self.seen[start..start + len].iter().all(|&s| s <= v)),
-                "a stamp from the future"
-            );
-            let old = stamp_windows(&mut self.seen, &batch[..n], v);
-            self.step_sum += cells * u64::from(v - 1) - old;
-            return;
-        }
-        for (x, lo, hi) in footprint.runs(self.grid, centre) {
-            let (start, len) = (x as usize * w + lo as usize, (hi - lo) as usize);
-            // Every stored stamp is at most t + 1 (nothing is known from the future), so the
-            // max with `v` is `v` and the sum changes by `v - 1` less the old values.
-            debug_assert!(
-                self.seen[start..start + len].iter().all(|&s| s <= v),
-                "a stamp from the future"
-            );
-            cells += len as u64;
-            if len <= LANES && start + LANES <= self.seen.len() && n < BATCH {
-                batch[n] = (start, len);
-                n += 1;
-            } else {
-                let old = stamp_run(&mut self.seen, start, len, v);
-                self.step_sum += len as u64 * u64::from(v - 1) - old;
-                cells -= len as u64;
-            }
-            touched(x, lo, hi);
-        }
-        let old = stamp_windows(&mut self.seen, &batch[..n], v);
-        self.step_sum += cells * u64::from(v - 1) - old;
+        observe_grids([self], footprint, centre, t, touched, |[seen], runs, v| {
+            [stamp_windows(seen, runs, v)]
+        });
+    }
+
+    /// [`Self::observe`] of this grid and of `also` (of the same shape) at once: one pass over
+    /// the FOV's runs, the kernel stamping both (the in-process mission stamps its world's map
+    /// and each agent's so).
+    ///
+    /// # Panics
+    /// If the two grids differ in shape.
+    pub fn observe_both(
+        &mut self,
+        also: &mut StampGrid,
+        footprint: &Footprint,
+        centre: Cell,
+        t: u32,
+        touched: impl FnMut(i32, i32, i32),
+    ) {
+        assert_eq!(self.grid, also.grid, "both grids of one shape");
+        observe_grids(
+            [self, also],
+            footprint,
+            centre,
+            t,
+            touched,
+            |[a, b], runs, v| stamp_windows_pair(a, b, runs, v),
+        );
     }
 
     /// Raises the cell at raw index `i` to at least `s`; whether it changed.
@@ -216,6 +189,76 @@ impl StampGrid {
     }
 }
 
+/// [`StampGrid::observe`] of `N` grids of one shape at once, `kernel` stamping the batched
+/// runs into all of them ([`stamp_windows`] or [`stamp_windows_pair`]).
+#[inline(always)]
+fn observe_grids<const N: usize>(
+    mut grids: [&mut StampGrid; N],
+    footprint: &Footprint,
+    centre: Cell,
+    t: u32,
+    mut touched: impl FnMut(i32, i32, i32),
+    kernel: impl FnOnce([&mut [u16]; N], &[(usize, usize)], u16) -> [u64; N],
+) {
+    let v = (t + 1) as u16;
+    let grid = grids[0].grid;
+    let (w, size) = (grid.width as usize, grids[0].seen.len());
+    // Every stored stamp is at most t + 1 (nothing is known from the future), so the max with
+    // `v` is `v` and each sum changes by `v - 1` less the old values.
+    let no_future = |grids: &[&mut StampGrid; N], start: usize, len: usize| {
+        grids
+            .iter()
+            .all(|g| g.seen[start..start + len].iter().all(|&s| s <= v))
+    };
+    // Runs that fit a 16-lane window go to the kernel together (one sum for all).
+    let mut batch = [(0usize, 0usize); BATCH];
+    let (mut n, mut cells) = (0, 0u64);
+    // A FOV wholly on the grid whose rows all fit the batch, with 16 lanes of room after its
+    // last row's centre: no clipping and no per-row checks.
+    let r = footprint.radius;
+    let fits = || {
+        let room = (centre.x + r) as usize * w + centre.y as usize + 1 + LANES;
+        (2 * r as usize) < BATCH && room <= size
+    };
+    if let Some(runs) = footprint.interior_runs(grid, centre).filter(|_| fits()) {
+        for (x, lo, hi) in runs {
+            if lo < hi {
+                let len = (hi - lo) as usize;
+                batch[n] = (x as usize * w + lo as usize, len);
+                n += 1;
+                cells += len as u64;
+                touched(x, lo, hi);
+            }
+        }
+        debug_assert!(
+            batch[..n]
+                .iter()
+                .all(|&(start, len)| len <= LANES && no_future(&grids, start, len)),
+            "a stamp from the future"
+        );
+    } else {
+        for (x, lo, hi) in footprint.runs(grid, centre) {
+            let (start, len) = (x as usize * w + lo as usize, (hi - lo) as usize);
+            debug_assert!(no_future(&grids, start, len), "a stamp from the future");
+            if len <= LANES && start + LANES <= size && n < BATCH {
+                batch[n] = (start, len);
+                n += 1;
+                cells += len as u64;
+            } else {
+                for g in grids.iter_mut() {
+                    let old = stamp_run(&mut g.seen, start, len, v);
+                    g.step_sum += len as u64 * u64::from(v - 1) - old;
+                }
+            }
+            touched(x, lo, hi);
+        }
+    }
+    let olds = kernel(grids.each_mut().map(|g| &mut g.seen[..]), &batch[..n], v);
+    for (g, old) in grids.iter_mut().zip(olds) {
+        g.step_sum += cells * u64::from(v - 1) - old;
+    }
+}
+
 /// The on-grid rows of one tile in a row-major grid: `rows` runs of `len` cells, the first at
 /// `start` and each `stride` cells after the one before.
 #[derive(Clone, Copy, Debug)]
@@ -276,33 +319,65 @@ const MASKS: [[u16; LANES]; LANES + 1] = {
 /// `step + 1 - 1` values, summed in the lanes across the runs.
 #[multiversion::multiversion(targets = "simd")]
 fn stamp_windows(seen: &mut [u16], runs: &[(usize, usize)], v: u16) -> u64 {
+    let [old] = stamp_windows_in([seen], runs, v);
+    old
+}
+
+/// [`stamp_windows`] of the same runs in two grids of one size, in one pass.
+#[multiversion::multiversion(targets = "simd")]
+fn stamp_windows_pair(a: &mut [u16], b: &mut [u16], runs: &[(usize, usize)], v: u16) -> [u64; 2] {
+    stamp_windows_in([a, b], runs, v)
+}
+
+/// [`stamp_windows`] of `N` grids (inlined into each version of its callers).
+#[inline(always)]
+fn stamp_windows_in<const N: usize>(
+    seens: [&mut [u16]; N],
+    runs: &[(usize, usize)],
+    v: u16,
+) -> [u64; N] {
     // While no lane's sum can pass 16 bits, the lanes sum in 16 bits: one vector, not two.
     if runs.len() * usize::from(v) <= usize::from(u16::MAX) {
-        stamp_windows_into::<u16>(seen, runs, v)
+        stamp_windows_into::<u16, N>(seens, runs, v)
     } else {
-        stamp_windows_into::<u32>(seen, runs, v)
+        stamp_windows_into::<u32, N>(seens, runs, v)
     }
 }
 
-/// [`stamp_windows`] with lane sums of type `A` (inlined into each of its versions).
+/// [`stamp_windows_in`] with lane sums of type `A`.
 #[inline(always)]
-fn stamp_windows_into<A>(seen: &mut [u16], runs: &[(usize, usize)], v: u16) -> u64
+fn stamp_windows_into<A, const N: usize>(
+    seens: [&mut [u16]; N],
+    runs: &[(usize, usize)],
+    v: u16,
+) -> [u64; N]
 where
     A: Copy + Default + From<u16> + std::ops::AddAssign + Into<u64>,
 {
-    let mut old = [A::default(); LANES];
+    let mut old = [[A::default(); LANES]; N];
     for &(start, len) in runs {
-        let window: &mut [u16; LANES] = (&mut seen[start..start + LANES])
-            .try_into()
-            .expect("16 lanes");
         let mask = &MASKS[len];
-        for i in 0..LANES {
-            let (s, m) = (window[i], mask[i]);
-            old[i] += A::from(s.saturating_sub(1) & m);
-            window[i] = (v & m) | (s & !m);
+        // Grid by grid, unrolled (N is 1 or 2), each window one vector.
+        for g in 0..N {
+            stamp_window(&mut seens[g][start..start + LANES], mask, v, &mut old[g]);
         }
     }
-    old.iter().map(|&o| o.into()).sum()
+    old.map(|o| o.iter().map(|&x| x.into()).sum())
+}
+
+/// One run's 16-lane window: the lanes in `mask` set to `v`, their old `step + 1 - 1` values
+/// added to `old`.
+#[inline(always)]
+fn stamp_window<A>(window: &mut [u16], mask: &[u16; LANES], v: u16, old: &mut [A; LANES])
+where
+    A: Copy + From<u16> + std::ops::AddAssign,
+{
+    let window: &mut [u16; LANES] = window.try_into().expect("16 lanes");
+    for i in 0..LANES {
+        let (s, m) = (window[i], mask[i]);
+        old[i] += A::from(s.saturating_sub(1) & m);
+        window[i] = (v & m) | (s & !m);
+    }
 }
 
 /// Sets the `len` stamps from `start` on to `v` and returns the sum of their old
@@ -1019,11 +1094,23 @@ impl Knowledge {
 
     /// Records the FOV around `centre` as observed at step `t` (sensing).
     pub fn observe_fov(&mut self, footprint: &Footprint, centre: Cell, t: u32) {
+        self.observe_fov_also(None, footprint, centre, t);
+    }
+
+    /// [`Self::observe_fov`], stamping the same FOV into `also` (a map of the same grid) in
+    /// the same pass when given: the in-process mission's world map.
+    pub fn observe_fov_also(
+        &mut self,
+        also: Option<&mut StampGrid>,
+        footprint: &Footprint,
+        centre: Cell,
+        t: u32,
+    ) {
         let layout = self.layout;
         let versions = &mut self.tile_version;
         let v = sense_version(t);
         let (tile, tiles_y) = (TILE as u32, layout.tiles_y as usize);
-        self.cells.observe(footprint, centre, t, |x, lo, hi| {
+        let touched = |x: i32, lo: i32, hi: i32| {
             // On-grid runs: non-negative, so the tile indices are shifts.
             let row = (x as u32 / tile) as usize * tiles_y;
             let (first, last) = (
@@ -1033,7 +1120,11 @@ impl Knowledge {
             for ty in first..=last {
                 versions[row + ty] = v;
             }
-        });
+        };
+        match also {
+            Some(also) => self.cells.observe_both(also, footprint, centre, t, touched),
+            None => self.cells.observe(footprint, centre, t, touched),
+        }
     }
 
     /// Records that UAV `id` was at `cell` at step `t` (sensing).
@@ -1612,8 +1703,10 @@ mod tests {
 
     proptest::proptest! {
         /// `StampGrid::observe` (its runs batched into 16-lane windows, 16- or 32-bit sums,
-        /// single runs past the batch's reach, FOVs wholly on the grid without clipping) stamps exactly the FOV's cells, reports its
-        /// runs, and keeps the step sum the grid's, near the grid's edges and with t large.
+        /// single runs past the batch's reach, FOVs wholly on the grid without clipping)
+        /// stamps exactly the FOV's cells, reports its runs, and keeps the step sum the
+        /// grid's, near the grid's edges and with t large; `observe_both` stamps two grids as
+        /// two calls would.
         #[test]
         fn observing_a_fov_stamps_its_cells_and_keeps_the_sum(
             (length, width) in (1i32..30, 1i32..30),
@@ -1641,12 +1734,27 @@ mod tests {
                     }
                 }
             }
+            // Both at once: a second grid (the stamps reversed) beside this one, as each
+            // would be alone.
+            let (mut a, mut b) = (g.clone(), StampGrid::new(grid));
+            b.seen = g.seen.iter().rev().copied().collect();
+            b.step_sum = step_sum_of(&b);
+            let mut b_alone = b.clone();
             let mut reported = Vec::new();
             g.observe(&footprint, centre, t, |x, lo, hi| reported.push((x, lo, hi)));
             proptest::prop_assert_eq!(&g.seen, &want);
             proptest::prop_assert_eq!(g.step_sum, step_sum_of(&g));
             let runs: Vec<_> = footprint.runs(grid, centre).collect();
-            proptest::prop_assert_eq!(reported, runs);
+            proptest::prop_assert_eq!(&reported, &runs);
+            let mut reported_both = Vec::new();
+            a.observe_both(&mut b, &footprint, centre, t, |x, lo, hi| {
+                reported_both.push((x, lo, hi))
+            });
+            b_alone.observe(&footprint, centre, t, |_, _, _| {});
+            proptest::prop_assert_eq!(&a, &g);
+            proptest::prop_assert_eq!(&b, &b_alone);
+            proptest::prop_assert_eq!(b.step_sum, step_sum_of(&b));
+            proptest::prop_assert_eq!(reported_both, runs);
         }
     }
 

@@ -53,7 +53,7 @@ impl Mission {
             eta: 0.0,
             config,
         };
-        mission.sense_and_merge();
+        mission.sense_and_merge(false);
         Ok(mission)
     }
 
@@ -97,10 +97,16 @@ impl Mission {
     /// docs/model.md §2 steps 4 (agents' side) and 5: every agent takes its sensing; then
     /// every agent merges, from each peer whose link holds, the peer's maps as they stood
     /// before this step's merges.
-    fn sense_and_merge(&mut self) {
+    /// With `stamped`, the agents' FOVs were stamped with the world's
+    /// ([`World::advance_stamping`]) and the agents take in the rest of their sensing.
+    fn sense_and_merge(&mut self, stamped: bool) {
         for &i in &self.order {
             let world = &self.world;
-            self.agents[i].sense_with(|s| world.sensing(i, s));
+            if stamped {
+                self.agents[i].sense_stamped(|s| world.sensing(i, s));
+            } else {
+                self.agents[i].sense_with(|s| world.sensing(i, s));
+            }
         }
         self.exchange
             .run(&mut self.agents, &self.order, &self.world);
@@ -109,8 +115,12 @@ impl Mission {
     /// Runs one step (docs/model.md §2, steps 2-7 for the given actions); rewards are then in
     /// [`Self::rewards`].
     pub fn step(&mut self, actions: &[Action]) {
-        self.world.advance(actions);
-        self.sense_and_merge();
+        // Each UAV's FOV goes into the world's map and its agent's in one pass.
+        let agents = &mut self.agents;
+        self.world.advance_stamping(actions, |i, map, _, cell, t| {
+            agents[i].stamp_fov_also(map, cell, t);
+        });
+        self.sense_and_merge(true);
         self.score();
     }
 

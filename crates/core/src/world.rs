@@ -131,10 +131,22 @@ impl World {
     /// Advances one step (docs/model.md §2, steps 2-4): UAVs move, targets move, sensing.
     /// `actions[i]` is UAV `i`'s action; a move off the grid leaves it in place, flagged.
     pub fn advance(&mut self, actions: &[Action]) {
+        self.advance_stamping(actions, stamp_alone);
+    }
+
+    /// [`World::advance`], each UAV's FOV stamped into the world's map by
+    /// `stamp(uav, map, footprint, cell, step)`, which must stamp it as
+    /// [`StampGrid::observe`] does and may stamp other maps in the same pass (the in-process
+    /// mission stamps each agent's so).
+    pub(crate) fn advance_stamping(
+        &mut self,
+        actions: &[Action],
+        stamp: impl FnMut(usize, &mut StampGrid, &Footprint, Cell, u32),
+    ) {
         self.move_uavs(actions);
         self.sim.step();
         self.step += 1;
-        self.sense();
+        self.sense_stamping(stamp);
     }
 
     /// [`World::advance`] with the targets' next positions given (by a separate target
@@ -167,13 +179,22 @@ impl World {
     }
 
     fn sense(&mut self) {
+        self.sense_stamping(stamp_alone);
+    }
+
+    /// The sensing of the current step, each UAV's FOV stamped by `stamp` (as in
+    /// [`Self::advance_stamping`]).
+    fn sense_stamping(
+        &mut self,
+        mut stamp: impl FnMut(usize, &mut StampGrid, &Footprint, Cell, u32),
+    ) {
         let t = self.step;
         for k in 0..self.sim.targets.len() {
             self.target_cells[k] = self.sim.targets.cell(k);
         }
         self.observed_now.fill(false);
-        for (&u, seen) in self.uav_cells.iter().zip(&mut self.fov_targets) {
-            self.stamps.observe(&self.footprint, u, t, |_, _, _| {});
+        for (i, (&u, seen)) in self.uav_cells.iter().zip(&mut self.fov_targets).enumerate() {
+            stamp(i, &mut self.stamps, &self.footprint, u, t);
             seen.clear();
             for (k, &c) in self.target_cells.iter().enumerate() {
                 if self.footprint.covers(u, c) {
@@ -344,6 +365,11 @@ impl TargetSim {
     pub fn targets(&self) -> &Targets {
         &self.targets
     }
+}
+
+/// Stamps UAV `_uav`'s FOV around `cell` at step `t` into the world's map only.
+fn stamp_alone(_uav: usize, map: &mut StampGrid, footprint: &Footprint, cell: Cell, t: u32) {
+    map.observe(footprint, cell, t, |_, _, _| {});
 }
 
 /// The world stream of `config.seed`: the UAVs on distinct uniform cells, then the targets.
