@@ -131,7 +131,9 @@ impl World {
     /// Advances one step (docs/model.md §2, steps 2-4): UAVs move, targets move, sensing.
     /// `actions[i]` is UAV `i`'s action; a move off the grid leaves it in place, flagged.
     pub fn advance(&mut self, actions: &[Action]) {
-        self.advance_stamping(actions, stamp_alone);
+        self.advance_stamping(actions, |_, map, footprint, cell, t| {
+            map.observe(footprint, cell, t, |_, _, _| {});
+        });
     }
 
     /// [`World::advance`], each UAV's FOV stamped into the world's map by
@@ -179,7 +181,9 @@ impl World {
     }
 
     fn sense(&mut self) {
-        self.sense_stamping(stamp_alone);
+        self.sense_stamping(|_, map, footprint, cell, t| {
+            map.observe(footprint, cell, t, |_, _, _| {});
+        });
     }
 
     /// The sensing of the current step, each UAV's FOV stamped by `stamp` (as in
