@@ -371,11 +371,6 @@ impl TargetSim {
     }
 }
 
-/// Stamps UAV `_uav`'s FOV around `cell` at step `t` into the world's map only.
-fn stamp_alone(_uav: usize, map: &mut StampGrid, footprint: &Footprint, cell: Cell, t: u32) {
-    map.observe(footprint, cell, t, |_, _, _| {});
-}
-
 /// The world stream of `config.seed`: the UAVs on distinct uniform cells, then the targets.
 fn genesis(config: &MissionConfig) -> (Vec<Cell>, TargetSim) {
     let grid = Grid::of(config);
