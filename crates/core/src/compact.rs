@@ -179,22 +179,22 @@ impl PairList<'_> {
     }
 }
 
-/// `out.copy_from_slice(src)` for a crop row, eight lanes at a time (a row is too short for
-/// a call to `memcpy` to pay).
+/// `out.copy_from_slice(src)` for a crop row (equal lengths): a row of 8 to 24 values is
+/// three 8-lane moves that overlap as needed (a row is too short for a call to `memcpy` to
+/// pay, and a loop of moves compiles to one).
 #[inline(always)]
 fn copy_lanes(src: &[u16], out: &mut [u16]) {
     let n = src.len();
-    if n < 8 {
+    if !(8..=24).contains(&n) {
         out.copy_from_slice(src);
         return;
     }
-    for (o, s) in out.chunks_exact_mut(8).zip(src.chunks_exact(8)) {
-        let s: &[u16; 8] = s.try_into().expect("8 lanes");
-        o.copy_from_slice(s);
+    // [0, 8), [min(8, n - 8), +8) and [n - 8, n) cover [0, n) for 8 <= n <= 24.
+    for at in [0, (n - 8).min(8), n - 8] {
+        let s: &[u16; 8] = src[at..at + 8].try_into().expect("8 lanes");
+        let o: &mut [u16; 8] = (&mut out[at..at + 8]).try_into().expect("8 lanes");
+        *o = *s;
     }
-    // The last 8 again (overlapping the chunks): no scalar tail.
-    let s: &[u16; 8] = src[n - 8..].try_into().expect("8 lanes");
-    out[n - 8..].copy_from_slice(s);
 }
 
 /// The header fields of a compact sample.
