@@ -81,9 +81,20 @@ impl Agent {
 
     /// The first half of [`Self::sense_with`], for the in-process mission: stamps this
     /// agent's FOV around `cell` at step `t` into its maps and, in the same pass, into the
-    /// world's map `world`. [`Self::sense_stamped`] must follow with the sensing of that
-    /// cell and step.
-    pub(crate) fn stamp_fov_also(&mut self, world: &mut StampGrid, cell: Cell, t: u32) {
+    /// world's map `world`, whose footprint `world_fov` must be this agent's (checked in
+    /// debug builds). [`Self::sense_stamped`] must follow with the sensing of that cell and
+    /// step.
+    pub(crate) fn stamp_fov_also(
+        &mut self,
+        world: &mut StampGrid,
+        world_fov: &Footprint,
+        cell: Cell,
+        t: u32,
+    ) {
+        debug_assert_eq!(
+            world_fov, &*self.footprint,
+            "one footprint for world and agent"
+        );
         self.knowledge
             .observe_fov_also(Some(world), &self.footprint, cell, t);
     }

@@ -117,9 +117,10 @@ impl Mission {
     pub fn step(&mut self, actions: &[Action]) {
         // Each UAV's FOV goes into the world's map and its agent's in one pass.
         let agents = &mut self.agents;
-        self.world.advance_stamping(actions, |i, map, _, cell, t| {
-            agents[i].stamp_fov_also(map, cell, t);
-        });
+        self.world
+            .advance_stamping(actions, |i, map, footprint, cell, t| {
+                agents[i].stamp_fov_also(map, footprint, cell, t);
+            });
         self.sense_and_merge(true);
         self.score();
     }
