@@ -74,3 +74,117 @@ fn main() {
         std::process::exit(1);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Cli, Command};
+    use clap::Parser;
+
+    /// What a reader copies to run `argus`: this prefix in a code span or a fenced block.
+    const PREFIX: &str = "cargo run --release -p argus -- ";
+
+    /// Every `argus` command line in `text` (Markdown): the rest of a fenced block's line after
+    /// [`PREFIX`] (less a trailing `# comment`), or of an inline code span, which may wrap.
+    fn commands(text: &str) -> Vec<String> {
+        let mut found = Vec::new();
+        let mut prose = String::new();
+        let mut fenced = false;
+        for line in text.lines() {
+            if line.trim_start().starts_with("```") {
+                fenced = !fenced;
+                prose.push('\n');
+                continue;
+            }
+            if fenced {
+                if let Some(at) = line.find(PREFIX) {
+                    let rest = &line[at + PREFIX.len()..];
+                    found.push(rest.split(" #").next().unwrap_or(rest).trim().to_owned());
+                }
+                prose.push('\n');
+            } else {
+                prose.push_str(line);
+                prose.push('\n');
+            }
+        }
+        for (i, span) in prose.split('`').enumerate() {
+            if i % 2 == 1 {
+                if let Some(at) = span.find(PREFIX) {
+                    found.push(
+                        span[at + PREFIX.len()..]
+                            .replace('\n', " ")
+                            .trim()
+                            .to_owned(),
+                    );
+                }
+            }
+        }
+        // `argus -- <command>` names the grammar, not a command to run.
+        found.retain(|c| !c.starts_with('<'));
+        found
+    }
+
+    /// The words of a command as a shell would pass them, a `$(...)` substitution standing
+    /// for one word.
+    fn words(command: &str) -> Vec<String> {
+        let mut out = vec!["argus".to_owned()];
+        let mut rest = command;
+        while let Some(at) = rest.find("$(") {
+            let end = rest[at..].find(')').map_or(rest.len(), |e| at + e + 1);
+            out.extend(rest[..at].split_whitespace().map(str::to_owned));
+            out.push("substituted".to_owned());
+            rest = &rest[end..];
+        }
+        out.extend(rest.split_whitespace().map(str::to_owned));
+        out
+    }
+
+    #[test]
+    fn the_extraction_finds_fenced_and_wrapped_inline_commands() {
+        let text = "a `cargo run --release -p argus -- eval --policy\npamts` b\n```sh\n\
+                    cargo run --release -p argus -- sweep --figure 7  # the sweep\n```\n";
+        assert_eq!(
+            commands(text),
+            ["sweep --figure 7", "eval --policy pamts"].map(String::from)
+        );
+        assert_eq!(
+            words("average --checkpoints $(echo a b | tr ' ' ',') --out f"),
+            [
+                "argus",
+                "average",
+                "--checkpoints",
+                "substituted",
+                "--out",
+                "f"
+            ]
+            .map(String::from)
+        );
+    }
+
+    /// The documents' commands parse, and `argus train`'s pass its checks of the flags against
+    /// each other (a README command once set --checkpoint-every 50 under the default
+    /// --log-every 100, which `argus train` refuses).
+    #[test]
+    fn every_documented_command_is_accepted() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+        let mut checked = 0;
+        for doc in [
+            "README.md",
+            "BENCHMARKS.md",
+            "docs/model.md",
+            "docs/training-log.md",
+        ] {
+            let text = std::fs::read_to_string(format!("{root}/{doc}")).expect("the document");
+            for command in commands(&text) {
+                let cli = Cli::try_parse_from(words(&command))
+                    .unwrap_or_else(|e| panic!("{doc}: `argus {command}`: {e}"));
+                if let Command::Train(args) = &cli.command {
+                    if let Err(e) = super::train::check_flags(args) {
+                        panic!("{doc}: `argus {command}`: {e:#}");
+                    }
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked >= 10, "only {checked} documented commands found");
+    }
+}

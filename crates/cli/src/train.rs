@@ -445,14 +445,9 @@ fn validate(
     ))
 }
 
-/// Runs `argus train`.
-pub fn run(args: &TrainArgs) -> Result<()> {
-    if let Some(n) = args.threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .context("cannot set the thread count")?;
-    }
+/// The checks of `argus train`'s flags against each other, made before any file is read:
+/// what `run` refuses at once, and what the README's commands are tested against.
+pub fn check_flags(args: &TrainArgs) -> Result<()> {
     if args.log_every == 0
         || args.checkpoint_every == 0
         || !args.checkpoint_every.is_multiple_of(args.log_every)
@@ -470,31 +465,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             args.checkpoint_every
         );
     }
-    // A fresh run's trainer and its warm start are made before --out is touched: a bad
-    // setting or a file to start from that does not fit is refused while the folder's
-    // earlier run is still there.
-    let mut init_policy = None;
-    if let Some(init) = &args.init {
-        if args.resume || args.imitate.is_some() {
-            bail!("--init starts a fresh run's nets; leave out --resume and --imitate");
-        }
-        if !init.is_file() || init.starts_with(&args.out) {
-            bail!(
-                "--init {}: must be a checkpoint or .onnx file outside --out",
-                init.display()
-            );
-        }
-        if init.extension().is_some_and(|e| e == "onnx") {
-            init_policy = Some(argus_onnx::read_policy_and_reach(init)?);
-        }
+    if args.init.is_some() && (args.resume || args.imitate.is_some()) {
+        bail!("--init starts a fresh run's nets; leave out --resume and --imitate");
     }
-    let mut imitation = match args.imitate {
-        Some(_) if args.resume => {
-            bail!("--imitate runs before PPO on a fresh run only; leave it out when resuming")
-        }
-        Some(teacher) => Some((teacher, imitation_phase(args, teacher)?)),
-        None => None,
-    };
+    if args.resume && args.imitate.is_some() {
+        bail!("--imitate runs before PPO on a fresh run only; leave it out when resuming");
+    }
     if args.resume && !args.vary.is_empty() {
         bail!("--vary comes from the checkpoint when resuming; leave it out");
     }
@@ -521,6 +497,40 @@ pub fn run(args: &TrainArgs) -> Result<()> {
             "--conv-channels and --hidden come from the checkpoint when resuming; leave them out"
         );
     }
+    if !args.resume {
+        ppo_config(args, None).validate()?;
+    }
+    Ok(())
+}
+
+/// Runs `argus train`.
+pub fn run(args: &TrainArgs) -> Result<()> {
+    if let Some(n) = args.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .context("cannot set the thread count")?;
+    }
+    check_flags(args)?;
+    // A fresh run's trainer and its warm start are made before --out is touched: a bad
+    // setting or a file to start from that does not fit is refused while the folder's
+    // earlier run is still there.
+    let mut init_policy = None;
+    if let Some(init) = &args.init {
+        if !init.is_file() || init.starts_with(&args.out) {
+            bail!(
+                "--init {}: must be a checkpoint or .onnx file outside --out",
+                init.display()
+            );
+        }
+        if init.extension().is_some_and(|e| e == "onnx") {
+            init_policy = Some(argus_onnx::read_policy_and_reach(init)?);
+        }
+    }
+    let mut imitation = match args.imitate {
+        Some(teacher) => Some((teacher, imitation_phase(args, teacher)?)),
+        None => None,
+    };
     let fresh = if args.resume {
         None
     } else {
