@@ -28,12 +28,12 @@ type HmacSha256 = Hmac<Sha256>;
 #[derive(Debug, thiserror::Error)]
 pub enum KeyError {
     /// A key file that cannot be read or written.
-    #[error("key file {path}: {source}")]
+    #[error("key file {path}: {reason}")]
     Io {
         /// The file.
         path: String,
-        /// What failed.
-        source: std::io::Error,
+        /// What failed (in the message, not a separate `source()`, so a printed chain says it once).
+        reason: std::io::Error,
     },
     /// A key that is not 64 hexadecimal digits.
     #[error("key file {path}: must hold one key of {} hexadecimal digits", 2 * KEY_LEN)]
@@ -113,9 +113,9 @@ impl Key {
     /// 1 KiB read.
     pub fn read(path: &Path) -> Result<Self, KeyError> {
         let shown = path.display().to_string();
-        let io = |source| KeyError::Io {
+        let io = |reason| KeyError::Io {
             path: shown.clone(),
-            source,
+            reason,
         };
         let mut text = String::new();
         std::fs::File::open(path)
@@ -133,9 +133,9 @@ impl Key {
     /// Writes the key to a new file readable by its owner only (mode 0600); an existing file
     /// is not overwritten.
     pub fn write(&self, path: &Path) -> Result<(), KeyError> {
-        let io = |source| KeyError::Io {
+        let io = |reason| KeyError::Io {
             path: path.display().to_string(),
-            source,
+            reason,
         };
         let mut opts = std::fs::OpenOptions::new();
         opts.write(true).create_new(true);
@@ -248,9 +248,9 @@ pub fn key_file(role: Option<Role>) -> String {
 /// folder `dir` (mode 0700, files 0600). Refuses an existing folder's key files.
 pub fn write_key_folder(dir: &Path, name: &str, uavs: u16) -> Result<(), KeyError> {
     check_mission_name(name)?;
-    let io = |source| KeyError::Io {
+    let io = |reason| KeyError::Io {
         path: dir.display().to_string(),
-        source,
+        reason,
     };
     std::fs::create_dir_all(dir).map_err(io)?;
     #[cfg(unix)]
@@ -344,6 +344,27 @@ mod tests {
         let e = Key::read(&dir.join("bad.key")).unwrap_err().to_string();
         assert!(e.contains("64 hexadecimal digits"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_missing_key_file_names_its_cause_once_in_the_printed_chain() {
+        let e = Key::read(Path::new("/nonexistent/argus/uav_0.key")).unwrap_err();
+        // As a node prints it: the message, then each source's (anyhow's `{:#}`).
+        let mut chain = e.to_string();
+        let mut source = std::error::Error::source(&e);
+        while let Some(s) = source {
+            chain += &format!(": {s}");
+            source = s.source();
+        }
+        assert!(
+            chain.starts_with("key file /nonexistent/argus/uav_0.key: "),
+            "{chain}"
+        );
+        let KeyError::Io { reason, .. } = &e else {
+            panic!("not an I/O error: {e:?}")
+        };
+        assert_eq!(reason.kind(), std::io::ErrorKind::NotFound);
+        assert_eq!(chain.matches(&reason.to_string()).count(), 1, "{chain}");
     }
 
     proptest::proptest! {

@@ -85,9 +85,9 @@ pub fn write_model(model: &ModelProto, path: &Path) -> Result<(), Error> {
 }
 
 fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
-    std::fs::write(path, bytes).map_err(|source| Error::Io {
+    std::fs::write(path, bytes).map_err(|reason| Error::Io {
         path: path.to_owned(),
-        source,
+        reason,
     })
 }
 

@@ -20,9 +20,9 @@ pub fn read_policy(path: &Path) -> Result<Net, Error> {
 /// [`read_policy`], with how far the observation crops of the policy's training reached
 /// (its [`crate::VIEW_REACH_KEY`] metadata).
 pub fn read_policy_and_reach(path: &Path) -> Result<(Net, u32), Error> {
-    let bytes = std::fs::read(path).map_err(|source| Error::Io {
+    let bytes = std::fs::read(path).map_err(|reason| Error::Io {
         path: path.to_owned(),
-        source,
+        reason,
     })?;
     let bad = |message: String| Error::Signature {
         path: path.to_owned(),

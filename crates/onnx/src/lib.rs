@@ -36,12 +36,12 @@ pub enum Error {
         looked: String,
     },
     /// The library exists but does not load (or is too old).
-    #[error("cannot load ONNX Runtime from {}: {source}", path.display())]
+    #[error("cannot load ONNX Runtime from {}: {reason}", path.display())]
     Load {
         /// The library file.
         path: PathBuf,
-        /// Why.
-        source: ort::LoadDynamicError,
+        /// Why (in the message, not a separate `source()`, so that a printed chain says it once).
+        reason: ort::LoadDynamicError,
     },
     /// A second library was requested after one was loaded.
     #[error(
@@ -73,28 +73,28 @@ pub enum Error {
     #[error("cannot export: {0}")]
     Export(String),
     /// Reading or writing a file.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {reason}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// Why.
-        source: std::io::Error,
+        /// Why (in the message, not a separate `source()`).
+        reason: std::io::Error,
     },
     /// An ONNX Runtime call failed.
-    #[error("{context}: {source}")]
+    #[error("{context}: {reason}")]
     Ort {
         /// What was being done.
         context: String,
-        /// ONNX Runtime's error.
-        source: ort::Error,
+        /// ONNX Runtime's error (in the message, not a separate `source()`).
+        reason: ort::Error,
     },
 }
 
 impl Error {
-    fn ort(context: impl Into<String>, source: ort::Error) -> Self {
+    fn ort(context: impl Into<String>, reason: ort::Error) -> Self {
         Error::Ort {
             context: context.into(),
-            source,
+            reason,
         }
     }
 }

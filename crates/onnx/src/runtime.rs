@@ -44,9 +44,9 @@ pub fn init_runtime(path: Option<&Path>) -> Result<(), Error> {
         };
     }
     let library = resolve_library(path)?;
-    let builder = ort::init_from(&library).map_err(|source| Error::Load {
+    let builder = ort::init_from(&library).map_err(|reason| Error::Load {
         path: library.clone(),
-        source,
+        reason,
     })?;
     let environment = builder
         .with_name("argus")
@@ -214,7 +214,7 @@ impl OnnxModel {
         if !path.is_file() {
             return Err(Error::Io {
                 path: path.to_owned(),
-                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+                reason: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
             });
         }
         let build = || -> ort::Result<Session> {

@@ -316,3 +316,32 @@ fn a_policy_runs_only_on_crops_that_reach_as_far_as_its_training_did() {
         assert!(e.contains(argus_onnx::VIEW_REACH_KEY), "{bad}: {e}");
     }
 }
+
+/// `e` as a node or `argus` prints it: its message, then each source's (anyhow's `{:#}`).
+fn printed_chain(e: &dyn std::error::Error) -> String {
+    let mut chain = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        chain += &format!(": {s}");
+        source = s.source();
+    }
+    chain
+}
+
+#[test]
+fn a_model_that_does_not_load_names_its_cause_once() {
+    let missing = tmp("no_such_policy.onnx");
+    let _ = std::fs::remove_file(&missing);
+    let chain = printed_chain(&OnnxModel::load(&missing).unwrap_err());
+    assert_eq!(chain.matches("no such file").count(), 1, "{chain}");
+    assert!(chain.starts_with(&missing.display().to_string()), "{chain}");
+
+    let garbage = tmp("garbage_policy.onnx");
+    std::fs::write(&garbage, b"not a model").unwrap();
+    let e = OnnxModel::load(&garbage).unwrap_err();
+    let Error::Ort { reason, .. } = &e else {
+        panic!("not an ONNX Runtime error: {e:?}")
+    };
+    let chain = printed_chain(&e);
+    assert_eq!(chain.matches(&reason.to_string()).count(), 1, "{chain}");
+}
