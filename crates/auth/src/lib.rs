@@ -349,22 +349,18 @@ mod tests {
     #[test]
     fn a_missing_key_file_names_its_cause_once_in_the_printed_chain() {
         let e = Key::read(Path::new("/nonexistent/argus/uav_0.key")).unwrap_err();
-        // As a node prints it: the message, then each source's (anyhow's `{:#}`).
-        let mut chain = e.to_string();
-        let mut source = std::error::Error::source(&e);
-        while let Some(s) = source {
-            chain += &format!(": {s}");
-            source = s.source();
-        }
-        assert!(
-            chain.starts_with("key file /nonexistent/argus/uav_0.key: "),
-            "{chain}"
-        );
         let KeyError::Io { reason, .. } = &e else {
             panic!("not an I/O error: {e:?}")
         };
         assert_eq!(reason.kind(), std::io::ErrorKind::NotFound);
-        assert_eq!(chain.matches(&reason.to_string()).count(), 1, "{chain}");
+        let cause = reason.to_string();
+        // As a node prints it: the message, then each source's.
+        let chain = format!("{:#}", anyhow::Error::new(e));
+        assert!(
+            chain.starts_with("key file /nonexistent/argus/uav_0.key: "),
+            "{chain}"
+        );
+        assert_eq!(chain.matches(&cause).count(), 1, "{chain}");
     }
 
     proptest::proptest! {

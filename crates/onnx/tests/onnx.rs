@@ -317,22 +317,16 @@ fn a_policy_runs_only_on_crops_that_reach_as_far_as_its_training_did() {
     }
 }
 
-/// `e` as a node or `argus` prints it: its message, then each source's (anyhow's `{:#}`).
-fn printed_chain(e: &dyn std::error::Error) -> String {
-    let mut chain = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        chain += &format!(": {s}");
-        source = s.source();
-    }
-    chain
+/// `e` as a node or `argus` prints it: its message, then each source's.
+fn printed_chain(e: Error) -> String {
+    format!("{:#}", anyhow::Error::new(e))
 }
 
 #[test]
 fn a_model_that_does_not_load_names_its_cause_once() {
     let missing = tmp("no_such_policy.onnx");
     let _ = std::fs::remove_file(&missing);
-    let chain = printed_chain(&OnnxModel::load(&missing).unwrap_err());
+    let chain = printed_chain(OnnxModel::load(&missing).unwrap_err());
     assert_eq!(chain.matches("no such file").count(), 1, "{chain}");
     assert!(chain.starts_with(&missing.display().to_string()), "{chain}");
 
@@ -342,6 +336,7 @@ fn a_model_that_does_not_load_names_its_cause_once() {
     let Error::Ort { reason, .. } = &e else {
         panic!("not an ONNX Runtime error: {e:?}")
     };
-    let chain = printed_chain(&e);
-    assert_eq!(chain.matches(&reason.to_string()).count(), 1, "{chain}");
+    let cause = reason.to_string();
+    let chain = printed_chain(e);
+    assert_eq!(chain.matches(&cause).count(), 1, "{chain}");
 }
